@@ -359,7 +359,7 @@ def provenance(cfg: Config, stage: str, sources=()) -> dict:
 
 
 def run_files(root: Path) -> dict:
-    """The run's bookkeeping files the report shows: lock record, definition text, run.json."""
+    """The run's name (its folder's) and the bookkeeping files the report shows: lock record, definition, run.json."""
     lock, cfg, info = root / store.LOCK_NAME, root / store.DEFINITION_COPY, root / store.RUN_INFO
 
     def _json(p):
@@ -369,7 +369,7 @@ def run_files(root: Path) -> dict:
             return None
 
     return {"lock": _json(lock), "config_text": cfg.read_text(encoding="utf-8", errors="replace")
-            if cfg.is_file() else None, "run_info": _json(info)}
+            if cfg.is_file() else None, "run_info": _json(info), "name": root.resolve().name}
 
 
 def load_inputs(names, root: Path) -> dict:

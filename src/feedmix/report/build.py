@@ -70,7 +70,7 @@ class Run:
     run_info: dict | None = None
 
     @classmethod
-    def from_inputs(cls, inputs: dict, run_files: dict, name: str = "run") -> "Run":
+    def from_inputs(cls, inputs: dict, run_files: dict) -> "Run":
         """The run from the report stage's inputs (catalog names -> data) and the run's bookkeeping files."""
         ingest = inputs.get("ingest_reports") or {}
         fusion = inputs.get("fusion") or {}
@@ -79,7 +79,8 @@ class Run:
         logs = [FieldLog(stem, ingest.get(stem), fusion[fusion_by_stem[stem]] if stem in fusion_by_stem else None,
                          summaries.get(stem))
                 for stem in sorted(set(ingest) | set(fusion_by_stem) | set(summaries))]
-        return cls(name=name, wear_summary=inputs["wear_summary"], gain_summary=inputs["gain_summary"],
+        return cls(name=run_files.get("name", "run"), wear_summary=inputs["wear_summary"],
+                   gain_summary=inputs["gain_summary"],
                    simulate_summary=inputs.get("simulate_summary") or {},
                    reproduction=inputs["reproduction"], slip=inputs.get("slip"), wear=inputs["wear"],
                    tyres=inputs["tyres"], gain=inputs["gain"], sensitivity=inputs["sensitivity"],
@@ -110,7 +111,7 @@ def read_run(results: str | Path) -> Run:
         inputs = {n: CATALOG[n].load(root) for n in reads}
     except CatalogError as exc:
         raise ReportInputError(str(exc)) from None
-    return Run.from_inputs(inputs, run_files(root), root.resolve().name)
+    return Run.from_inputs(inputs, run_files(root))
 
 
 # ------------------------------------------------------------------------------------------- formatting
@@ -641,7 +642,7 @@ def assemble(run: Run, progress=None) -> Document:
     return doc
 
 
-def render_report(inputs: dict, run_files: dict, progress=None, name: str = "run") -> dict:
+def render_report(inputs: dict, run_files: dict, progress=None) -> dict:
     """The report's files as ``{path relative to the run folder: bytes}``.
 
     Parameters
@@ -649,13 +650,11 @@ def render_report(inputs: dict, run_files: dict, progress=None, name: str = "run
     inputs : dict
         The report stage's datasets and summaries by catalog name (:mod:`feedmix.pipeline.catalog`).
     run_files : dict
-        ``lock``, ``config_text`` and ``run_info`` of the run (:func:`feedmix.pipeline.runner.run_files`).
+        ``name``, ``lock``, ``config_text`` and ``run_info`` of the run (:func:`feedmix.pipeline.runner.run_files`).
     progress : callable, optional
         Called with (figures done, figures total) as figures are rendered.
-    name : str
-        The run's name for the subtitle.
     """
-    return _files(assemble(Run.from_inputs(inputs, run_files, name), progress))
+    return _files(assemble(Run.from_inputs(inputs, run_files), progress))
 
 
 def _files(doc: Document) -> dict:
