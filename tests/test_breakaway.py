@@ -1,6 +1,7 @@
 """Breakaway analysis: closed-form demand against mu N, thresholds, margins, gain map."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from feedmix import breakaway as bk
@@ -115,3 +116,20 @@ def test_gain_map_and_breakaway_lines():
     row = lines[(lines.design == "baseline") & (lines.phase == "mixing") & (lines.omega == 3.14)]
     assert float(row["f_breakaway"].iloc[0]) == pytest.approx(bk.breakaway_friction(STANDSTILL, "baseline"))
     assert lines.groupby(["design", "phase"])["f_breakaway"].apply(lambda s: s.is_monotonic_increasing).all()
+
+
+def test_gain_map_rows_go_through_the_mapper():
+    cfg = load_config("pipelines/default.toml")
+    seen = []
+
+    def mapper(fn, items):  # a pool's map: results in order, computed wherever
+        items = list(items)
+        seen.extend(it[3] for it in items)
+        return [fn(it) for it in reversed(items)][::-1]
+
+    args = (cfg.params, cfg.wear, cfg.cycle, [0.3, 0.5], [3.0, 3.14])
+    grid = bk.gain_map(*args, contact="sine", mapper=mapper)
+    assert seen == [0.3, 0.5]  # one task per friction coefficient
+    pd.testing.assert_frame_equal(grid, bk.gain_map(*args, contact="sine"))
+    assert list(grid[["f", "omega"]].itertuples(index=False, name=None)) == [(0.3, 3.0), (0.3, 3.14), (0.5, 3.0),
+                                                                           (0.5, 3.14)]

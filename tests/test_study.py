@@ -82,3 +82,80 @@ def test_example_series_record_the_mass_they_were_computed_at(study):
     assert w.loc[("baseline", "mixing"), "mass"] == pytest.approx(4000.0)
     assert ("baseline", "return") not in w.index  # auger off: no window
     assert ex.settings["paper_rate"] >= 100.0
+
+
+def _short_day():
+    from feedmix.dutycycle import DutyCycle, Phase
+
+    # a standing mixing phase and a driving one: the standstill share is the first's part of the total
+    # (short, so the coulomb law's standing phase, integrated from rest, stays quick)
+    return DutyCycle((Phase("mixing", 60.0, 3.14, 4000.0, 4000.0, 0.0, 0.5, 1),
+                      Phase("transport", 30.0, 3.14, 4000.0, 4000.0, 4.2, 0.5, 1)))
+
+
+def test_contact_comparison_is_the_comparison_under_each_law():
+    import dataclasses
+
+    from feedmix import breakaway as bk
+
+    st = Study(MixerParams(), WearParams(), _short_day(), contact="sine")
+    calls = []
+
+    def mapper(fn, items):
+        items = list(items)
+        calls.append([(s.contact, name) for s, name in items])
+        out = [fn(it) for it in items]
+        out[-1].meta["warnings"] = ["a phase without a steady state"]  # what a day's fall-back says
+        return out
+
+    cc = st.contact_comparison(("tyre",), mapper=mapper)
+    # the study's own law joins the laws asked for, and each row is that law's own comparison
+    assert list(cc.table["contact"]) == ["tyre", "sine"]
+    assert list(cc.table["study_law"]) == [False, True]
+    assert calls == [[("tyre", "baseline"), ("tyre", "two-way"), ("sine", "baseline"), ("sine", "two-way")]]
+    for _, row in cc.table.iterrows():
+        c = dataclasses.replace(st, contact=row["contact"]).compare()
+        assert (row["gain"], row["share"], row["ratio"]) == (c.gain, c.share, c.ratio)
+        t = c.tyres.set_index(["design", "tyre"])
+        assert row["slip_energy_baseline"] == t.loc[("baseline", 1), "slip_energy_day"]
+        assert row["slip_energy_improved"] == t.loc[("two-way", 1), "slip_energy_day"]
+        ph = c.phases[(c.phases["design"] == "baseline") & (c.phases["tyre"] == 1)].set_index("phase")
+        assert row["standstill_share"] == pytest.approx(
+            ph.loc["mixing", "slip_energy"] / ph["slip_energy"].sum(), rel=1e-12)
+    by_law = cc.table.set_index("contact")
+    # the sine law slides while standing; the stuck tyre only micro-slips: below 1 % of the sine law's
+    # standing slip energy (docs/contact.md: 0.26 % for the baseline)
+    standing = by_law["standstill_share"] * by_law["slip_energy_baseline"]
+    assert by_law.loc["sine", "standstill_share"] > 0.3
+    assert standing["tyre"] < 0.01 * standing["sine"]
+    # a day's warnings are carried into its law's row, not dropped
+    assert by_law.loc["sine", "notes"] == "a phase without a steady state" and by_law.loc["tyre", "notes"] == ""
+    pd.testing.assert_frame_equal(cc.margins, bk.margins(st.params, st.cycle, ("baseline", "two-way"), "paper",
+                                                         st.designs))
+    s = cc.summary()
+    assert set(s["laws"]) == {"sine", "tyre"}
+    assert s["smallest_margin"]["baseline"]["margin_ratio"] == pytest.approx(1.2535, rel=1e-3)  # docs/contact.md
+
+
+def test_contact_comparison_reuses_the_study_laws_days():
+    st = Study(MixerParams(), WearParams(), _short_day(), contact="tyre")
+    days = st.days()
+    asked = []
+    cc = st.contact_comparison(("sine",), mapper=lambda fn, items: (asked.extend(items), map(fn, items))[1],
+                               days=days)
+    assert [(s.contact, name) for s, name in asked] == [("sine", "baseline"), ("sine", "two-way")]
+    assert cc.table.set_index("contact").loc["tyre", "gain"] == st.compare(days).gain
+
+
+def test_gain_map_of_the_study_law_with_lines():
+    st = Study(MixerParams(), WearParams(), _short_day(), contact="sine")
+    gm = st.gain_map([0.3, 0.5], [3.14])
+    assert gm.contact == "sine" and set(gm.table["contact"]) == {"sine"}
+    assert set(gm.lines["design"]) == {"baseline", "two-way"} and set(gm.lines["phase"]) == {"mixing"}
+    # at the cycle's own f and omega the map's cell is the comparison
+    cell = gm.table[(gm.table["f"] == 0.5)].iloc[0]
+    assert cell["gain"] == pytest.approx(st.compare().gain, rel=1e-12)
+    # a law without a standing steady state maps on the tyre law, and says so
+    import dataclasses
+
+    assert dataclasses.replace(st, contact="physical").gain_map([0.5], [3.14]).contact == "tyre"

@@ -334,7 +334,7 @@ def breakaway_lines(params: MixerParams, cycle: DutyCycle, omega_values, designs
 
 def gain_map(params: MixerParams, wear, cycle: DutyCycle, f_values, omega_values,
              designs=("baseline", "two-way"), model: str = "paper", contact: str = "tyre",
-             design_table=None) -> pd.DataFrame:
+             design_table=None, mapper=None) -> pd.DataFrame:
     """Durability gain over a grid of friction coefficient and auger speed (fast day method).
 
     Every phase gets the friction coefficient f; the phases with the auger on turn at
@@ -352,6 +352,9 @@ def gain_map(params: MixerParams, wear, cycle: DutyCycle, f_values, omega_values
     designs : (str, str)
     model, contact : str
     design_table : dict, optional
+    mapper : callable, optional
+        ``mapper(function, items)`` yielding results in order (e.g. a process pool's ``map``),
+        to compute the rows of the grid (one f each) elsewhere; the built-in ``map`` when omitted.
 
     Returns
     -------
@@ -359,15 +362,25 @@ def gain_map(params: MixerParams, wear, cycle: DutyCycle, f_values, omega_values
         f [-], omega [rad s^-1], gain [-], ratio r [-], share s [-], contact.
     """
     from .designs import DESIGNS
-    from .study import Study  # the wear comparison lives a layer up
 
     table = dict(DESIGNS) if design_table is None else design_table
+    omegas = tuple(float(w) for w in np.asarray(omega_values, dtype=float))
+    tasks = [(params, wear, cycle, float(f), omegas, tuple(designs), model, contact, table)
+             for f in np.asarray(f_values, dtype=float)]
+    rows = [row for out in (mapper or map)(_gain_map_row, tasks) for row in out]
+    return pd.DataFrame(rows, columns=["f", "omega", "gain", "ratio", "share", "contact"])
+
+
+def _gain_map_row(args) -> list[dict]:
+    """One row of :func:`gain_map` (one friction coefficient, every auger speed); runs on a worker."""
+    from .study import Study  # the wear comparison lives a layer up
+
+    params, wear, cycle, f, omegas, designs, model, contact, table = args
     w_ref = max(ph.omega for ph in cycle.phases)
     rows = []
-    for f in np.asarray(f_values, dtype=float):
-        for w in np.asarray(omega_values, dtype=float):
-            c = cycle.scaled(omega_scale=float(w) / w_ref, f=float(f))
-            cmp_ = Study(params, wear, c, table, designs[0], designs[1], model, contact, "fast").compare()
-            rows.append({"f": float(f), "omega": float(w), "gain": cmp_.gain, "ratio": cmp_.ratio,
-                         "share": cmp_.share, "contact": contact})
-    return pd.DataFrame(rows)
+    for w in omegas:
+        c = cycle.scaled(omega_scale=w / w_ref, f=f)
+        cmp_ = Study(params, wear, c, table, designs[0], designs[1], model, contact, "fast").compare()
+        rows.append({"f": f, "omega": w, "gain": cmp_.gain, "ratio": cmp_.ratio, "share": cmp_.share,
+                     "contact": contact})
+    return rows

@@ -56,6 +56,10 @@ STUDY_KEYS = {
     "seed": (1, int, "seed of the Monte Carlo"),
     "timeseries_seconds": (20.0, float, "length of the example time series per design and phase [s]"),
     "timeseries_rate": (50.0, float, "sample rate of the example time series [Hz]"),
+    "contact_laws": (["sine", "tyre"], list, "contact laws compared side by side with the study's own (sine, "
+                     "rolling, coulomb, tyre, physical); coulomb and physical have no steady state at "
+                     "standstill and integrate those phases (about 40 s of CPU for the default day)"),
+    "gain_map_points": (9, int, "points per axis of the gain map over the study bands of f and omega"),
 }
 CALIBRATION_KEYS = {"tread_csv": (None, str, "CSV of measured tread depths (tyre, hours, depth_mm)"),
                     "design": ("baseline", str, "design the tyres were measured on")}
@@ -70,6 +74,10 @@ FUSION_KEYS = {"calibrate": (False, bool, "fit unbalance, C2 and the contact coe
 # the other [fusion] keys are the fields of feedmix.fusion.FusionSettings (validated by it)
 #: Most Monte Carlo samples (about 5 h on 2 cores at the measured 50-60 samples/s).
 MAX_MONTE_CARLO = 1_000_000
+#: Most points per axis of the gain map: 25 x 25 days of both designs, about 40 s of CPU on the tyre law.
+MAX_GAIN_MAP_POINTS = 25
+#: Most contact laws compared in one run (each costs both designs' day).
+MAX_CONTACT_LAWS = 8
 
 
 @dataclass
@@ -199,6 +207,7 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
     if study["method"] not in ("fast", "transient"):
         raise ConfigError(f"{where}: study.method = {study['method']!r}; known: fast, transient")
     _check_study_sizes(study, where)
+    _check_rolling(study, cycle, where)
     _check_hopper(params, cycle, where)
     calibration = _section(raw, "calibration", CALIBRATION_KEYS, where)
     sensors = _section(raw, "sensors", SENSOR_KEYS, where)
@@ -252,6 +261,29 @@ def _check_study_sizes(study: dict, where: str) -> None:
                    ("study.timeseries_seconds", "study.timeseries_rate"))
     except ParameterError as exc:
         raise ConfigError(f"{where}: {exc}") from None
+    k = study["gain_map_points"]
+    if not 2 <= k <= MAX_GAIN_MAP_POINTS:
+        raise ConfigError(f"{where}: study.gain_map_points = {k} must lie in [2, {MAX_GAIN_MAP_POINTS}] (points per "
+                          "axis of the gain map)")
+    from .dynamics import CONTACT_LAWS
+
+    laws = study["contact_laws"]
+    if len(laws) > MAX_CONTACT_LAWS:
+        raise ConfigError(f"{where}: study.contact_laws has {len(laws)} entries; at most {MAX_CONTACT_LAWS}")
+    for i, law in enumerate(laws):
+        if law not in (*CONTACT_LAWS, "physical"):
+            raise ConfigError(f"{where}: study.contact_laws[{i}] = {law!r}; known: {', '.join(CONTACT_LAWS)}, physical")
+
+
+def _check_rolling(study: dict, cycle: DutyCycle | None, where: str) -> None:
+    """The ``rolling`` law needs a forward speed: no phase with the auger on may stand (V = 0)."""
+    if cycle is None or "rolling" not in study["contact_laws"]:
+        return
+    for i, ph in enumerate(cycle.phases, start=1):
+        if ph.omega > 0 and ph.V == 0:
+            raise ConfigError(f"{where}: study.contact_laws names 'rolling', but duty-cycle phase {i} ({ph.name!r}) "
+                              "stands with the auger on (V = 0), where the rolling law has no force; use "
+                              "'physical' (rolling when driving, coulomb at rest) or 'tyre'")
 
 
 def _check_hopper(params: MixerParams, cycle: DutyCycle | None, where: str) -> None:

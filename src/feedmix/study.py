@@ -20,6 +20,9 @@ calls to the pure model functions that returns a documented result object:
 * :meth:`Study.example_series` -- the paper's run from rest and a window on
   each phase's steady state (:class:`ExampleSeries`);
 * :meth:`Study.reproduction` -- the paper reproduction table;
+* :meth:`Study.contact_comparison` -- G, s and r under several contact laws side by
+  side, and the tyres' breakaway margins (:class:`ContactComparison`);
+* :meth:`Study.gain_map` -- G over (f, omega) with the breakaway lines (:class:`GainMap`);
 * :meth:`Study.assumptions` -- every parameter with its value, source and band.
 
 One private rule (:func:`_gain_rule`) turns the two designs' wear-work rates
@@ -72,6 +75,8 @@ UNITS = {
     "mass": "kg", "omega": "rad s^-1", "V": "m s^-1", "f": "1", "seconds": "s", "rate": "Hz",
     "peak_x2": "m", "peak_phi": "rad", "peak_a2": "m s^-2", "window_slip_power": "W",
     "phase_slip_power": "W", "max_wheel_asymmetry": "m",
+    "contact": "", "study_law": "", "notes": "", "slip_energy_baseline": "J", "slip_energy_improved": "J",
+    "standstill_share": "1", "f_breakaway": "1",
 }
 
 
@@ -217,6 +222,69 @@ class ExampleSeries:
     series: dict
     windows: pd.DataFrame
     settings: dict = field(default_factory=dict)
+
+
+@dataclass
+class ContactComparison:
+    """Result of :meth:`Study.contact_comparison`: the same study under several contact laws.
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per contact law: contact, study_law (True for the study's own law), gain G [-],
+        share s [-], ratio r [-], slip_energy_baseline and slip_energy_improved [J] (per tyre and
+        day, the baseline's first-worn tyre), standstill_share [-] (share of that baseline
+        tyre's slip energy made in the phases with V = 0), life_baseline, life_improved [h],
+        notes (the day's warnings, e.g. phases integrated for want of a steady state; "" if none).
+    margins : DataFrame
+        Breakaway margins per design and phase (:func:`feedmix.breakaway.margins`; the
+        ``tyre`` law linearised below breakaway, whatever the study's law).
+    """
+
+    table: pd.DataFrame
+    margins: pd.DataFrame
+
+    def summary(self) -> dict:
+        """G, s, r per law and the smallest margin per design (plain numbers)."""
+        laws = {str(r["contact"]): {k: (bool(r[k]) if k == "study_law" else float(r[k]))
+                                    for k in ("study_law", "gain", "share", "ratio", "standstill_share")}
+                for _, r in self.table.iterrows()}
+        worst = {}
+        for design, grp in self.margins.groupby("design", sort=False):
+            row = grp.loc[grp["margin_ratio"].idxmin()]
+            worst[str(design)] = {"phase": str(row["phase"]), "demand": float(row["demand"]),
+                                  "mu_N": float(row["mu_N"]), "margin_ratio": float(row["margin_ratio"]),
+                                  "sticks": bool(row["sticks"]), "f_breakaway": float(row["f_breakaway"])}
+        return {"laws": laws, "smallest_margin": worst}
+
+
+@dataclass
+class GainMap:
+    """Result of :meth:`Study.gain_map`: G over (f, omega) and the breakaway lines to draw on it.
+
+    Attributes
+    ----------
+    table : DataFrame
+        f [-], omega [rad s^-1], gain [-], ratio [-], share [-], contact
+        (:func:`feedmix.breakaway.gain_map`).
+    lines : DataFrame
+        design, phase, omega [rad s^-1], f_breakaway [-] (:func:`feedmix.breakaway.breakaway_lines`):
+        below its line a design's standing tyres slide.
+    contact : str
+        The contact law of the map.
+    """
+
+    table: pd.DataFrame
+    lines: pd.DataFrame
+    contact: str
+
+
+#: Contact laws without a periodic steady state at standstill (the regularised Coulomb law):
+#: every day on them integrates the standing phases, too slow for a map of many days.
+NO_STANDSTILL_ORBIT = ("coulomb", "physical")
+
+#: The laws :meth:`Study.contact_comparison` sets side by side (the study's own law is added).
+COMPARED_LAWS = ("sine", "physical", "tyre")
 
 
 # ------------------------------------------------------------------------------------------ the rule
@@ -480,6 +548,84 @@ class Study:
                          "swing": abs(g["high"] - g["low"])})
         return Sensitivity(pd.DataFrame(rows).sort_values("swing", ascending=False, ignore_index=True))
 
+    # ------------------------------------------------------------------------------ contact laws
+    def contact_comparison(self, laws=COMPARED_LAWS, mapper: Callable | None = None,
+                           days: Mapping[str, DayResult] | None = None) -> ContactComparison:
+        """The paired comparison under each contact law in ``laws`` (and the study's own), and the margins.
+
+        Parameters
+        ----------
+        laws : sequence of str
+            Contact laws (:data:`feedmix.dynamics.CONTACT_LAWS` or ``physical``); the study's
+            law is appended when missing.
+        mapper : callable, optional
+            ``mapper(function, items)`` yielding results in order, to compute the days (one per
+            law and design) elsewhere; the built-in ``map`` when omitted.
+        days : mapping, optional
+            The study's own law's day results by design name (from :meth:`days`), simulated
+            when omitted.
+        """
+        import dataclasses
+
+        from .breakaway import margins
+
+        laws = list(dict.fromkeys([*laws, self.contact]))
+        studies = {law: dataclasses.replace(self, contact=law) for law in laws}
+        names = (self.baseline, self.improved)
+        known = {(self.contact, n): days[n] for n in names} if days is not None else {}
+        keys = [(law, n) for law in laws for n in names if (law, n) not in known]
+        days = {**known, **dict(zip(keys, (mapper or map)(_day_task, [(studies[law], n) for law, n in keys])))}
+        standing = {ph.name for ph in self.cycle.phases if ph.V == 0.0}
+        rows = []
+        for law in laws:
+            pair = {name: days[(law, name)] for name in (self.baseline, self.improved)}
+            cmp_ = studies[law].compare(pair)
+            t = cmp_.tyres
+            base = t[t["design"] == self.baseline]
+            first = base.loc[base["life_hours"].idxmin()]
+            tyre = int(first["tyre"])
+            impr = t[(t["design"] == self.improved) & (t["tyre"] == tyre)].iloc[0]
+            ph = cmp_.phases
+            ph = ph[(ph["design"] == self.baseline) & (ph["tyre"] == tyre)]
+            total = float(ph["slip_energy"].sum())
+            still = float(ph.loc[ph["phase"].isin(standing), "slip_energy"].sum())
+            notes = [w for d in pair.values() for w in d.meta.get("warnings", [])]
+            rows.append({"contact": law, "study_law": law == self.contact, "gain": cmp_.gain, "share": cmp_.share,
+                         "ratio": cmp_.ratio, "slip_energy_baseline": float(first["slip_energy_day"]),
+                         "slip_energy_improved": float(impr["slip_energy_day"]),
+                         "standstill_share": still / total if total > 0 else float("nan"),
+                         "life_baseline": float(first["life_hours"]), "life_improved": float(impr["life_hours"]),
+                         "notes": "; ".join(notes)})
+        table = pd.DataFrame(rows)
+        table["notes"] = table["notes"].astype("string")
+        return ContactComparison(table, margins(self.params, self.cycle, (self.baseline, self.improved), self.model,
+                                                self.designs))
+
+    def gain_map(self, f_values, omega_values, mapper: Callable | None = None) -> GainMap:
+        """G over a grid of friction coefficient and auger speed, with the breakaway lines.
+
+        The map is of the study's law, but for the laws without a standstill steady state
+        (:data:`NO_STANDSTILL_ORBIT`), whose every day integrates the standing phases: their
+        map is of the ``tyre`` law (``GainMap.contact`` says which).
+
+        Parameters
+        ----------
+        f_values : sequence of float
+            Friction coefficients [-].
+        omega_values : sequence of float
+            Auger speeds [rad s^-1] of the fastest phase.
+        mapper : callable, optional
+            As in :meth:`contact_comparison` (one task per f).
+        """
+        from .breakaway import breakaway_lines, gain_map
+
+        law = "tyre" if self.contact in NO_STANDSTILL_ORBIT else self.contact
+        table = gain_map(self.params, self.wear, self.cycle, f_values, omega_values, (self.baseline, self.improved),
+                         self.model, law, self.designs, mapper=mapper)
+        lines = breakaway_lines(self.params, self.cycle, omega_values, (self.baseline, self.improved), self.model,
+                                self.designs)
+        return GainMap(table, lines, law)
+
     # ------------------------------------------------------------------------------ calibration
     def calibrate(self, tread, design: str | None = None, days: Mapping[str, DayResult] | None = None
                   ) -> CalibrationResult:
@@ -588,6 +734,11 @@ def _window_row(design: str, phase: str, p: MixerParams, res, phase_power: float
             "window_slip_power": float((df["slip_power_1"] + df["slip_power_3"]).mean() / 2),
             "phase_slip_power": phase_power,
             "max_wheel_asymmetry": float((df["x1"] - df["x3"]).abs().max())}
+
+
+def _day_task(args):
+    study, design = args
+    return study.day(design)
 
 
 def _evaluate_chunk(args):

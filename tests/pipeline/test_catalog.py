@@ -22,7 +22,8 @@ def test_every_output_belongs_to_one_stage_and_stage_outputs_come_from_the_catal
 def test_upstream_is_derived_from_what_a_stage_reads():
     assert get_stage("wear").upstream == ("simulate",)
     assert get_stage("fuse").upstream == ("ingest",)
-    assert set(get_stage("report").upstream) == {"simulate", "wear", "gain", "ingest", "fuse"}
+    assert set(get_stage("report").upstream) == {"simulate", "wear", "gain", "contact", "ingest", "fuse"}
+    assert get_stage("contact").upstream == ("simulate",)
     order = [s.name for s in STAGES]
     for st in STAGES:  # every stage runs after the ones it reads
         assert all(order.index(u) < order.index(st.name) for u in st.upstream), st.name
@@ -65,4 +66,4 @@ def test_each_stage_runs_on_its_declared_slice_only(tmp_path):
 
     res = run("pipelines/default.toml", tmp_path, ["study.monte_carlo_samples=8", "study.timeseries_seconds=2.0"],
               jobs=1, verbosity=-1)
-    assert [s[1] for s in res.stages] == ["ran"] * 6
+    assert [s[1] for s in res.stages] == ["ran"] * len(STAGES)

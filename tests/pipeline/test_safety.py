@@ -30,6 +30,7 @@ from feedmix.pipeline import run
 from feedmix.pipeline import store
 from feedmix.pipeline.executors import LocalExecutor
 from feedmix.pipeline.runner import definition_conflicts
+from feedmix.pipeline.stages import STAGE_NAMES
 from feedmix.pipeline.store import LockFile, Manifest, RunFolderError, RunLock, commit, hash_path, recover
 
 from .conftest import ROOT, SMALL
@@ -118,9 +119,9 @@ def test_killed_run_leaves_no_process_and_next_run_completes(two_log_project, tm
     extra = ["--from", stage, "-v", *sets]
     proc = subprocess.Popen(kill_cmd(project, out, *extra), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)  # its own process group: pgid = its pid
-    index = ["simulate", "wear", "gain", "ingest", "fuse", "report"].index(stage) + 1
+    index = STAGE_NAMES.index(stage) + 1
     for line in proc.stderr:  # the attack: wait until the stage runs and its workers are up, then kill
-        head = f"[{index}/6] {stage} ... "
+        head = f"[{index}/{len(STAGE_NAMES)}] {stage} ... "
         if line.startswith(head) and not line[len(head):].startswith(("up to date", "done", "skipped")):
             break  # the line a stage prints when it starts
     else:
@@ -150,7 +151,7 @@ def test_killed_run_leaves_no_process_and_next_run_completes(two_log_project, tm
     lock = intact(out)
     assert lock.get("gain")["params"]["study.monte_carlo_samples"] == (240 if sets else 16)
     assert lock.get(stage)["finished"] != before  # the killed stage ran again, to the end (first run: > 5 s ago)
-    assert set(lock.stages) == {"simulate", "wear", "gain", "ingest", "fuse", "report"}
+    assert set(lock.stages) == set(STAGE_NAMES)
 
 
 @pytest.mark.skipif(not LINUX, reason="reads /proc/self/fd")
@@ -646,7 +647,7 @@ def test_run_folder_definition_reproduces_the_run(project, tmp_path, monkeypatch
     out2 = tmp_path / "run2"
     run(out1 / "config.toml", out2, jobs=1, verbosity=-1)  # nothing but the run folder's definition
     a, b = LockFile(out1), LockFile(out2)
-    assert set(a.stages) == set(b.stages) == {"simulate", "wear", "gain", "ingest", "fuse", "report"}
+    assert set(a.stages) == set(b.stages) == set(STAGE_NAMES)
     paths = {f"{table}.{key}" for table, key in PATH_KEYS}  # spelled from another folder: compared by content
     for name in a.stages:
         pa, pb = ({k: v for k, v in r.get(name)["params"].items() if k not in paths} for r in (a, b))

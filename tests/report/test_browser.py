@@ -35,7 +35,7 @@ def test_loads_without_console_errors_or_requests(page):
 
 
 def test_every_image_decodes(page):
-    assert len(page["images"]) == 10
+    assert len(page["images"]) == 11  # 6 study figures, the gain map, 4 for the field log
     for img in page["images"]:
         assert img["ok"] and img["complete"], img["alt"]
         assert img["width"] > 0 and img["height"] > 0, img["alt"]

@@ -43,7 +43,7 @@ def monkeypatch_module():
 
 
 def test_every_png_has_a_title(report_figures):
-    assert len(report_figures) == 10  # 6 study figures + 4 for the field log
+    assert len(report_figures) == 11  # 6 study figures, the gain map, 4 for the field log
     titles = [f["title"] for f in report_figures]
     assert all(len(t) >= 15 for t in titles), titles  # a phrase, not a stray label
     assert len(set(titles)) == len(titles)  # each says which figure it is

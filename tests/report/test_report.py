@@ -15,7 +15,7 @@ from feedmix.cli import main
 from feedmix.report import ReportInputError, build_report, figures
 from feedmix.report.build import pct
 
-SECTION_ORDER = ["headline", "assumptions", "reproduction", "timeseries", "wear", "gain", "field", "provenance"]
+SECTION_ORDER = ["headline", "assumptions", "reproduction", "timeseries", "wear", "gain", "contact", "field", "provenance"]
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def test_outputs_written(report):
     out, paths = report
     assert (out / "report.html").is_file() and (out / "report.md").is_file()
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
-    assert len(pngs) == 10  # 6 study figures + 4 for the one field log
+    assert len(pngs) == 11  # 6 study figures, the contact laws' gain map, 4 for the one field log
     assert {p.name for p in paths} >= {"report.html", "report.md", *pngs}
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in (out / "figures").glob("*.png"))
 
@@ -46,7 +46,7 @@ def test_html_self_contained(report):
     assert not re.search(r'(src|href)="(?!data:image/png;base64,|#)', html)
     assert "<script" not in html.lower()
     assert "default-src 'none'" in html
-    assert html.count('src="data:image/png;base64,') == 10
+    assert html.count('src="data:image/png;base64,') == 11
 
 
 def test_headline_numbers_match_the_run(report, run_folder):
@@ -114,7 +114,7 @@ def test_without_field_logs(run_folder_nologs, tmp_path):
     build_report(run_folder_nologs, tmp_path)
     md = (tmp_path / "report.md").read_text()
     assert "This run has no field logs" in md
-    assert len(list((tmp_path / "figures").glob("*.png"))) == 6
+    assert len(list((tmp_path / "figures").glob("*.png"))) == 7  # six, and the gain map of the contact laws
 
 
 def test_in_place_rebuild_removes_stale_figures(run_folder, tmp_path):
@@ -136,7 +136,7 @@ def test_cli(run_folder, tmp_path):
     run = shutil.copytree(run_folder, tmp_path / "run")
     res = CliRunner().invoke(main, ["report", "--out", str(run)])
     assert res.exit_code == 0, res.output
-    assert (run / "report.html").is_file() and "10 figures" in res.output
+    assert (run / "report.html").is_file() and "11 figures" in res.output
 
 
 def test_cli_missing_run(tmp_path):

@@ -216,6 +216,7 @@ def _read_table(path: Path) -> pd.DataFrame:
 def _entries():
     from ..fusion import COLUMNS as FUSION_COLUMNS
     from ..sensors import UNITS as LOG_UNITS
+    from ..breakaway import MARGIN_UNITS
     from ..simulate import COLUMNS as SIM_COLUMNS
 
     return (
@@ -238,6 +239,17 @@ def _entries():
         Dataset("gain", "datasets/gain", "table", "gain", "Monte Carlo samples of the gain"),
         Dataset("sensitivity", "datasets/sensitivity", "table", "gain", "one-at-a-time sensitivity (tornado)"),
         Dataset("gain_summary", "gain_summary.json", "json", "gain", "median and 5-95 % interval of the gain"),
+        Dataset("contact_laws", "datasets/contact_laws", "table", "contact",
+                "per contact law: gain, mixer share, slip-work ratio, slip energy per tyre and day, standstill share"),
+        Dataset("breakaway", "datasets/breakaway", "table", "contact",
+                "per design and phase: peak tyre force, mu N, margin, breakaway friction, auger speed, mass",
+                units={"design": "", "phase": "", **MARGIN_UNITS}),
+        Dataset("gain_map", "datasets/gain_map", "table", "contact",
+                "gain, share and ratio over a grid of friction coefficient and auger speed"),
+        Dataset("breakaway_lines", "datasets/breakaway_lines", "table", "contact",
+                "breakaway friction coefficient against auger speed per design and standstill phase"),
+        Dataset("contact_summary", "contact_summary.json", "json", "contact",
+                "the contact laws' gains, the smallest breakaway margins, the gain map's law and grid"),
         Dataset("logs", "datasets/logs", "partitioned", "ingest", "normalised field logs", ("log",), LOG_UNITS,
                 dictionary=False),
         Dataset("ingest_reports", "ingest", "keyed_json", "ingest", "one ingestion report per log",

@@ -1,6 +1,6 @@
 """The pipeline's stages as pure nodes: what each reads (config keys, files, datasets) and returns.
 
-Stages, in order: simulate -> wear -> gain -> ingest -> fuse -> report.  A
+Stages, in order: simulate -> wear -> gain -> contact -> ingest -> fuse -> report.  A
 node takes the slice of the definition its stage declares
 (:class:`ConfigSlice`: reading an undeclared key fails, so nothing escapes the
 cache), the datasets it reads (loaded from the catalog by the runner) and a
@@ -260,6 +260,30 @@ def gain_node(cfg, inputs, ctx: Context) -> dict:
     return {"gain": mc.samples, "sensitivity": sens.table, "gain_summary": summary}
 
 
+# ------------------------------------------------------------------------------------------ contact
+
+def contact_node(cfg, inputs, ctx: Context) -> dict:
+    """The study under several contact laws side by side, the tyres' breakaway margins, the gain map."""
+    import numpy as np
+
+    study = _study(cfg)
+    days = days_from_slip(inputs["slip"], study.method)  # the study's own law: simulated already
+    cc = study.contact_comparison(cfg.study["contact_laws"], ctx.executor.map, days)
+    k = cfg.study["gain_map_points"]
+    f_band, w_band = (tuple(cfg.params.spec(name)["plausible"]) for name in ("f", "omega"))
+    gm = study.gain_map(np.linspace(*f_band, k), np.linspace(*w_band, k), ctx.executor.map)
+    on = [ph for ph in study.cycle.phases if ph.omega > 0]
+    f_phases = {ph.f for ph in on}
+    summary = {**cc.summary(), "compared_laws": list(cc.table["contact"]), "study_contact": study.contact,
+               "map_contact": gm.contact, "map_points": k, "f_band": list(f_band), "omega_band": list(w_band),
+               "default_point": {"f": f_phases.pop() if len(f_phases) == 1 else None,
+                                 "omega": max((ph.omega for ph in on), default=0.0)}}
+    for _, row in cc.table.iterrows():
+        ctx.log(f"contact: {row['contact']}: gain {row['gain']:+.1%}, s {row['share']:.1%}, r {row['ratio']:.3f}")
+    return {"contact_laws": cc.table, "breakaway": cc.margins, "gain_map": gm.table, "breakaway_lines": gm.lines,
+            "contact_summary": summary}
+
+
 # ------------------------------------------------------------------------------------ ingest / fuse
 
 def all_logs(cfg, logs) -> list[Path]:
@@ -368,7 +392,8 @@ _PAIR = ("study.baseline", "study.improved", "study.model", "study.contact", "st
 
 #: What the report reads: every dataset and summary of the earlier stages.
 REPORT_READS = ("timeseries", "windows", "slip", "reproduction", "simulate_summary", "wear", "tyres", "wear_summary",
-                "gain", "sensitivity", "gain_summary", "ingest_reports", "fusion", "fusion_summaries")
+                "gain", "sensitivity", "gain_summary", "ingest_reports", "fusion", "fusion_summaries",
+                "contact_laws", "breakaway", "gain_map", "breakaway_lines", "contact_summary")
 
 STAGES: tuple[Stage, ...] = (
     Stage("simulate", "both designs over the duty cycle",
@@ -379,6 +404,9 @@ STAGES: tuple[Stage, ...] = (
           files=lambda cfg, logs: [cfg.resolve(cfg.calibration["tread_csv"])] if cfg.calibration["tread_csv"] else []),
     Stage("gain", "Monte Carlo of the gain and its sensitivity",
           ("mixer", "designs", "duty_cycle", "wear", "study.monte_carlo_samples", "study.seed") + _PAIR, gain_node),
+    Stage("contact", "contact laws side by side, breakaway margins, gain map",
+          ("mixer", "designs", "duty_cycle", "wear", "study.contact_laws", "study.gain_map_points") + _PAIR,
+          contact_node, reads=("slip",)),
     Stage("ingest", "field logs into the normalised schema",
           ("sensors.logs", "sensors.format", "sensors.mapping", "sensors.axis", "sensors.rate", "sensors.platform"),
           ingest_node,

@@ -68,10 +68,12 @@ class Run:
     lock: dict | None = None
     config_text: str | None = None
     run_info: dict | None = None
+    contact: dict = field(default_factory=dict)  # the contact stage's outputs by name (report.contact.READS)
 
     @classmethod
     def from_inputs(cls, inputs: dict, run_files: dict) -> "Run":
         """The run from the report stage's inputs (catalog names -> data) and the run's bookkeeping files."""
+        from .contact import READS as contact_reads
         ingest = inputs.get("ingest_reports") or {}
         fusion = inputs.get("fusion") or {}
         summaries = inputs.get("fusion_summaries") or {}
@@ -86,7 +88,7 @@ class Run:
                    tyres=inputs["tyres"], gain=inputs["gain"], sensitivity=inputs["sensitivity"],
                    timeseries=dict(inputs["timeseries"].items()), windows=inputs.get("windows"), logs=logs,
                    lock=run_files.get("lock"), config_text=run_files.get("config_text"),
-                   run_info=run_files.get("run_info"))
+                   run_info=run_files.get("run_info"), contact={n: inputs.get(n) for n in contact_reads})
 
 
 def read_run(results: str | Path) -> Run:
@@ -637,6 +639,8 @@ def assemble(run: Run, progress=None) -> Document:
     doc.sections.append(timeseries_section(run, fig))
     doc.sections.append(wear_section(run, fig))
     doc.sections.append(gain_section(run, fig))
+    from .contact import contact_section
+    doc.sections.append(contact_section(run, fig))
     doc.sections.extend(fieldlog_section(run, fig))
     doc.sections.append(provenance_section(run))
     return doc

@@ -508,3 +508,61 @@ def slip_measured_vs_model(comparison: dict, log: str | None = None) -> "Figure"
 
 __all__ = ["angular_timeseries", "fused_states", "gain_distribution", "lateral_timeseries", "slip_energy_bars",
            "slip_measured_vs_model", "spectra", "tornado", "tread_depth", "unbalance"]
+
+
+# ------------------------------------------------------------------------------------------- contact laws
+
+def gain_map(table: pd.DataFrame, lines: pd.DataFrame, roles: dict, default_point: dict | None = None,
+             default_gain: float | None = None, contact: str | None = None) -> "Figure":
+    """The durability gain over friction coefficient and auger speed, with the breakaway lines drawn.
+
+    Parameters
+    ----------
+    table : DataFrame
+        ``f`` [-], ``omega`` [rad s^-1], ``gain`` [-] on a regular grid (``datasets/gain_map``).
+    lines : DataFrame
+        ``design, phase, omega`` [rad s^-1], ``f_breakaway`` [-] (``datasets/breakaway_lines``); per
+        design the highest line over its standstill phases is drawn (where its tyres first break loose).
+    roles : dict
+        ``{design name: role}``, baseline first.
+    default_point : dict, optional
+        ``f`` [-] and ``omega`` [rad s^-1] of the study's defaults, marked on the map.
+    default_gain : float, optional
+        G at the defaults [-], written beside the mark.
+    contact : str, optional
+        The map's contact law, for the title.
+    """
+    import matplotlib.patheffects as pe
+
+    grid = table.pivot_table(index="f", columns="omega", values="gain") * 100
+    f, w = grid.index.to_numpy(dtype=float), grid.columns.to_numpy(dtype=float)
+    with style.context():
+        fig, ax = style.figure(height=4.0)
+        mesh = ax.pcolormesh(w, f, grid.to_numpy(), shading="nearest", cmap="cividis")
+        bar = fig.colorbar(mesh, ax=ax, pad=0.02)
+        bar.set_label("durability gain G [%]")
+        halo = [pe.Stroke(linewidth=3.6, foreground="white"), pe.Normal()]
+        for name, role in roles.items():
+            sub = lines[lines["design"] == name]
+            if sub.empty:
+                continue
+            line = sub.groupby("omega")["f_breakaway"].max()
+            ax.plot(line.index, line.to_numpy(), color="black", linestyle=style.DESIGN_STYLE[role]["linestyle"],
+                    linewidth=1.8, path_effects=halo,
+                    label=f"{_design_label(name, role)}: standing tyres slide below this line")
+        if default_point and default_point.get("f") is not None:
+            text = f"defaults, G = {default_gain:+.1%}" if default_gain is not None else "defaults"
+            ax.plot([default_point["omega"]], [default_point["f"]], marker="X", markersize=9, color="white",
+                    markeredgecolor="black", linestyle="none", label=text)
+        ax.set_xlim(w.min() - 0.5 * (w[1] - w[0]), w.max() + 0.5 * (w[1] - w[0]))
+        ax.set_ylim(f.min() - 0.5 * (f[1] - f[0]), f.max() + 0.5 * (f[1] - f[0]))
+        ax.set_xlabel("auger speed ω [rad/s]")
+        ax.set_ylabel("friction coefficient f [-]")
+        ax.grid(visible=False)
+        law = f" ({contact} law)" if contact else ""
+        style.title(fig, f"Durability gain{law} over friction and auger speed, with the tyres' breakaway lines")
+        style.top_legend(fig, ax, ncols=1)
+    return fig
+
+
+__all__ += ["gain_map"]
