@@ -2,7 +2,10 @@
 
 The reference (tests/data/reference/default, made by make_reference.py there) was written
 by the default pipeline before the study object and the run-folder catalog replaced the
-stage bodies.  Every summary value and table cell must agree to 1e-9 relative: the same
+stage bodies.  It is run from a frozen copy of that definition
+(tests/data/reference/default/definition.toml: pipelines/default.toml as it was, the paper's
+sine law, with its relative paths pointing to the same data), so the test follows the code,
+not the default definition, which moves on (its contact law, its tables).  Every summary value and table cell must agree to 1e-9 relative: the same
 computation in another order may differ in the last bits, nothing more.  The fused log is
 compared to 1 %: the fusion is being reworked for non-stationary working days, and its
 accuracy against the known truth is tested in tests/fusion.
@@ -20,14 +23,13 @@ import pytest
 from feedmix.pipeline import run
 
 REF = Path(__file__).resolve().parents[1] / "data" / "reference" / "default"
-ROOT = Path(__file__).resolve().parents[2]
 RTOL = 1e-9
 
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("default")
-    run(ROOT / "pipelines" / "default.toml", out, verbosity=-1)
+    run(REF / "definition.toml", out, verbosity=-1)
     return out
 
 
@@ -52,6 +54,16 @@ def _close(ref, new, where, rtol=RTOL):
             assert new == pytest.approx(ref, rel=rtol, abs=1e-300), where
     else:  # pragma: no cover
         raise AssertionError(f"{where}: unexpected {type(ref)}")
+
+
+def test_frozen_definition_is_the_papers_study():
+    """The frozen copy keeps what the reference was made with: the sine law, the example tread file and field log."""
+    import tomllib
+
+    d = tomllib.loads((REF / "definition.toml").read_text())
+    assert d["study"]["contact"] == "sine" and d["study"]["model"] == "paper"
+    assert (REF / d["calibration"]["tread_csv"]).is_file()
+    assert all((REF / p).is_file() for p in d["sensors"]["logs"])
 
 
 @pytest.mark.parametrize("name", ["wear_summary.json", "gain_summary.json"])

@@ -1,8 +1,10 @@
 """Write the stored reference of the default run (tests/pipeline/test_regression.py).
 
-Run from the repository root on a finished default run folder:
+Run from the repository root on a finished run of the frozen definition (default/definition.toml:
+the default definition the reference was made with, the paper's sine law):
 
-    feedmix pipeline run --out /tmp/ref && python tests/data/reference/make_reference.py /tmp/ref
+    feedmix pipeline run --config tests/data/reference/default/definition.toml --out /tmp/ref
+    python tests/data/reference/make_reference.py /tmp/ref
 
 It keeps the headline summaries, the study's tables (Parquet, exact) and, for the large
 datasets (time series, fused log), a few statistics per partition and column, so the
@@ -40,9 +42,11 @@ def series_stats(root: Path, name: str) -> dict:
 
 
 def main(run: Path) -> None:
+    definition = (HERE / "definition.toml").read_bytes()  # the frozen definition stays
     if HERE.exists():
         shutil.rmtree(HERE)
     HERE.mkdir(parents=True)
+    (HERE / "definition.toml").write_bytes(definition)
     for s in SUMMARIES:
         shutil.copy(run / s, HERE / s)
     for t in TABLES:
