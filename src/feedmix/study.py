@@ -480,6 +480,62 @@ class Study:
                          "swing": abs(g["high"] - g["low"])})
         return Sensitivity(pd.DataFrame(rows).sort_values("swing", ascending=False, ignore_index=True))
 
+    # --------------------------------------------------------------------------- design ratios
+    def slip_ratios(self, cycle: DutyCycle, own: str, designs, variants) -> tuple[dict, list]:
+        """Ratio of each design's slip energy to ``own``'s on ``cycle``, per model variant [-].
+
+        The retrofit question of a measured machine: its slip energy is measured
+        on its own design; the model says what another design would make of the
+        same working day (:func:`feedmix.dutycycle.phase_mean_power`, energy
+        wear n = 1, mean of the two wheels).  Coulomb friction without a
+        periodic steady state takes the tyre law's ratio (a note says so); a
+        variant that fails otherwise is left out.
+
+        Parameters
+        ----------
+        cycle : DutyCycle
+            The (measured) working day.
+        own : str
+            Design the slip energy was measured on.
+        designs : iterable of str
+            Designs to compare with it.
+        variants : iterable of str
+            ``"model/contact"`` names (:mod:`feedmix.dynamics`).
+
+        Returns
+        -------
+        (dict, list)
+            ``{variant: {design: ratio}}`` (``own`` maps to 1) and the notes of the
+            variants that took the tyre law's ratio or failed (left out).
+        """
+        dur = np.array([ph.duration * ph.repeats for ph in cycle.phases])
+        out, notes = {}, []
+        for v in variants:
+            model, contact = v.split("/")
+
+            def energies(law):
+                return {d: float((dur[:, None] * phase_mean_power(
+                    self.params, get_design(d, self.designs), cycle, model, law, fallback=False)).sum() / 2)
+                        for d in dict.fromkeys([own, *designs])}
+            law = contact
+            if contact in ("coulomb", "physical") and any(ph.V == 0 and ph.omega > 0 for ph in cycle.phases):
+                # Coulomb friction at standstill has no steady state without damping (the stuck wheels' free
+                # oscillation never dies out); the tyre law has the same friction limit with the carcass's
+                # damping (docs/contact.md), so its design ratio stands in
+                law = "tyre"
+                notes.append(f"variant {v}: Coulomb friction has no steady state at standstill; its design ratio "
+                             "is the tyre law's (the same friction limit with the carcass damping)")
+            try:
+                energy = energies(law)
+            except SimulationError as exc:
+                notes.append(f"variant {v}: {exc}; left out")
+                continue
+            if energy[own] <= 0:
+                notes.append(f"variant {v}: no slip on design {own!r} at this duty cycle; left out")
+                continue
+            out[v] = {d: e / energy[own] for d, e in energy.items()}
+        return out, notes
+
     # ------------------------------------------------------------------------------ calibration
     def calibrate(self, tread, design: str | None = None, days: Mapping[str, DayResult] | None = None
                   ) -> CalibrationResult:

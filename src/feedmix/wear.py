@@ -60,6 +60,13 @@ class WearParams(ParamSet):
         "no standard gives it; docs/model.md, section 13); middle of the band",
         lo=0.0, lo_open=True, plausible=(2000.0, 3500.0),
         description="tyre life in operating hours without auger excitation (background wear)")
+    L_bg_km: float = _param(
+        40000.0, "km",
+        "assumed: a 385/65 R22.5 trailer tyre runs of order 100 000 km on roads (tyre makers' mileage "
+        "figures; no standard gives it); yard and feed-alley driving with tight turns on concrete wears it "
+        "several times faster, so a band of 20 000-80 000 km around its log-midpoint (docs/fleet.md)",
+        lo=0.0, lo_open=True, assumed=True, plausible=(20000.0, 80000.0),
+        description="tyre life in km driven without auger excitation (background wear per distance)")
     tread_depth: float = _param(
         0.016, "m", "assumed: new tread depth of a 385/65 R22.5 trailer tyre, common on mixer wagons (14-18 mm)",
         lo=0.0, lo_open=True, assumed=True, plausible=(0.012, 0.020), description="new tread (lug) depth")

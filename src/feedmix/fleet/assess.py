@@ -1,0 +1,248 @@
+"""The fleet assessment: measured duty cycles, the joint wear-law fit and the answer, in one call.
+
+:func:`assess_fleet` is the fleet's orchestrator (like :class:`feedmix.study.Study`
+for one working day): it takes the fleet's tables, each machine's fusion
+summaries and the study (for the model ratios between designs and the wear
+parameters), and calls, in order,
+
+1. :func:`feedmix.fleet.duty.measured_cycle` per machine;
+2. :meth:`feedmix.study.Study.slip_ratios` at each machine's measured duty cycle,
+   for every model variant the fusion tried;
+3. :func:`feedmix.fleet.wearfit.fit_wear_law` on the tread readings (when there are any);
+4. :mod:`feedmix.fleet.answer` for the lives, the remaining lives, the gain per
+   machine and for the fleet, and the evidence ladder's two measured rungs:
+   "+ measured duty cycles" (the study bands as priors) and "+ tread readings"
+   (the posterior).
+
+It writes nothing; the pipeline's ``fleet`` stage stores what it returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .. import wear as wm
+from ..dutycycle import DutyCycle, Phase
+from . import answer as ans
+from .duty import MeasuredCycle, measured_cycle
+from .wearfit import exposures, fit_wear_law
+
+#: Length of the stand-in day the model ratios are computed on [s] (phases weighted by their measured shares;
+#: a phase without a steady state is integrated from rest over its share of it).
+RATIO_DAY = 120.0
+
+
+@dataclass
+class FleetResult:
+    """Result of :func:`assess_fleet`.
+
+    Attributes
+    ----------
+    machines : DataFrame
+        Per machine: measured duty cycle, rates, life and gain (:func:`feedmix.fleet.answer.machine_answers`).
+    tyres : DataFrame
+        Per tyre: remaining life (empty without tread readings).
+    posterior, prior : DataFrame
+        Samples of the wear law (k_a, L_bg, c, variant) with the fleet gain of each.
+    segments : DataFrame
+        Every fused segment of every machine's logs.
+    gain_map : DataFrame
+        The fleet gain over k_a x L_bg (c = 1, preferred variant) with the posterior density.
+    summary : dict
+        Ladder rungs, fit, variants, warnings (``fleet_summary.json``).
+    """
+
+    machines: pd.DataFrame
+    tyres: pd.DataFrame
+    posterior: pd.DataFrame
+    prior: pd.DataFrame
+    segments: pd.DataFrame
+    gain_map: pd.DataFrame
+    summary: dict = field(default_factory=dict)
+
+
+def measured_day(mc: MeasuredCycle, f: float, mass: float, drive_speed: float) -> DutyCycle:
+    """The stand-in working day of a measured cycle: auger-on standstill and driving, by their shares.
+
+    Parameters
+    ----------
+    mc : MeasuredCycle
+    f : float
+        Friction coefficient [-].
+    mass : float
+        Mixture mass where the logs did not measure it [kg].
+    drive_speed : float
+        Forward speed while driving [m s^-1] (the logs give the motion, not the speed).
+    """
+    m = mc.mass if math.isfinite(mc.mass) else mass
+    share = mc.standstill_share if math.isfinite(mc.standstill_share) else 1.0
+    phases = []
+    for name, sh, V in (("auger on, standstill", share, 0.0), ("auger on, driving", 1.0 - share, drive_speed)):
+        if sh > 0:
+            phases.append(Phase(name, RATIO_DAY * sh, mc.omega, m, m, V, f, 1, "measured"))
+    return DutyCycle(tuple(phases), name=f"measured, machine {mc.machine}", source="fused logs")
+
+
+def _rates_from_usage(machine, usage, tread, cycle_default, warnings):
+    """Auger share, km per operating hour and operating hours per day of a machine, and where they came from."""
+    src = {}
+    u = usage[usage["machine"] == machine] if usage is not None else None
+    t = tread[tread["machine"] == machine] if tread is not None else None
+    if u is not None and len(u) and u["operating_hours"].sum() > 0:
+        op = float(u["operating_hours"].sum())
+        share, kmh = float(u["auger_hours"].sum()) / op, float(u["km"].sum()) / op
+        days = (u["date"].max() - u["date"].min()).days
+        per_day = op * (len(u) - 1) / len(u) / days if days > 0 and len(u) > 1 else math.nan
+        src = {"auger_share": "usage", "km_per_hour": "usage", "hours_per_day": "usage"}
+    else:
+        share, kmh, per_day = math.nan, math.nan, math.nan
+    if not math.isfinite(per_day) and t is not None and len(t) > 1:
+        days = (t["date"].max() - t["date"].min()).days
+        if days > 0:
+            per_day = float(t["hours"].max() - t["hours"].min()) / days
+            src["hours_per_day"] = "tread readings"
+    if not math.isfinite(kmh) and t is not None and t["km"].notna().sum() > 1:
+        g = t[t["km"].notna()]
+        dh = float(g["hours"].max() - g["hours"].min())
+        if dh > 0:
+            kmh = float(g["km"].max() - g["km"].min()) / dh
+            src["km_per_hour"] = "tread odometer"
+    op_s = cycle_default.operating_seconds_per_day
+    if not math.isfinite(kmh):
+        kmh = sum(p.V * p.duration * p.repeats for p in cycle_default.phases) / 1000 / (op_s / 3600)
+        src["km_per_hour"] = "definition's duty cycle (assumed)"
+        warnings.append(f"machine {machine}: no usage or odometer readings; the distance per hour "
+                        f"({kmh:.2f} km/h) is the definition's duty cycle's, an assumption")
+    if not math.isfinite(per_day):
+        per_day = op_s / 3600
+        src["hours_per_day"] = "definition's duty cycle (assumed)"
+    return share, kmh, per_day, src
+
+
+def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame | None = None,
+                 usage: pd.DataFrame | None = None, mode: str = "distance", k_band=None, l_band=None,
+                 n_samples: int = 1000, seed: int = 1, drive_speed: float | None = None) -> FleetResult:
+    """Measured duty cycles, the joint fit and the answer for a fleet (module docstring).
+
+    Parameters
+    ----------
+    study : feedmix.study.Study
+        Wear parameters, designs, the baseline and improved design, the model.
+    machines : DataFrame
+        :func:`feedmix.fleet.tables.read_machines`.
+    fused : dict
+        ``{machine: {log name: fusion summary}}``; machines without logs are left out (warned).
+    tread, usage : DataFrame, optional
+        :func:`feedmix.fleet.tables.read_tread`, :func:`~feedmix.fleet.tables.read_usage`.
+    mode : str
+        Background wear per ``distance`` (km) or per operating ``hours``.
+    k_band, l_band : (float, float), optional
+        Prior bands of k_a [mm^3 J^-1] and L_bg [km or h]; the parameters' study bands by default.
+    n_samples, seed : int
+        Samples of the wear law, and the seed.
+    drive_speed : float, optional
+        Forward speed while driving [m s^-1]; the mean of the definition's driving phases by default.
+    """
+    w = study.wear
+    warnings: list[str] = []
+    k_band = tuple(k_band or w.spec("k_a")["plausible"])
+    l_name = "L_bg_km" if mode == "distance" else "L_bg"
+    l_band = tuple(l_band or w.spec(l_name)["plausible"])
+    if drive_speed is None:
+        drv = [p for p in study.cycle.phases if p.V > 0]
+        drive_speed = (sum(p.V * p.duration * p.repeats for p in drv) / sum(p.duration * p.repeats for p in drv)
+                       if drv else 1.4)
+    area, usable = wm.tread_area(w), wm.usable_depth(w)
+    repl = w.tread_depth * (1.0 - w.replacement_wear)
+    base, impr = study.baseline, study.improved
+    inputs: list[ans.MachineInputs] = []
+    rows, seg_rows, c_std = [], [], []
+    for _, mrow in machines.iterrows():
+        name, design = mrow["machine"], mrow["design"]
+        logs = fused.get(name) or {}
+        if not logs:
+            warnings.append(f"machine {name}: no fused logs; its slip energy is not measured and its tread "
+                            "readings are left out")
+            continue
+        mc = measured_cycle(name, design, logs)
+        warnings += [f"machine {name}: {x}" for x in mc.warnings]
+        for log, s in logs.items():
+            for seg in s.get("segments", []):
+                seg_rows.append({"machine": name, "log": log, "start_s": seg["start_s"], "end_s": seg["end_s"],
+                                 "kind": seg["kind"], "motion": seg.get("motion", ""),
+                                 "mean_omega": seg.get("mean_omega_rad_s"),
+                                 "mean_mixture_mass": seg.get("mean_mixture_mass_kg"),
+                                 "slip_energy": float(np.mean(list(seg["slip_energy_J"].values()))),
+                                 "slip_energy_std": float(np.mean(list(seg["slip_energy_std_J"].values())))})
+        if mc.auger_seconds <= 0:
+            warnings.append(f"machine {name}: its logs hold no auger-on time; left out")
+            continue
+        day = measured_day(mc, study.params.f, study.params.m, drive_speed)
+        ratios, notes = study.slip_ratios(day, design, [base, impr], list(mc.slip_per_auger_hour))
+        warnings += [f"machine {name}: {n}" for n in notes]
+        slip = {v: mc.slip_per_auger_hour[v] for v in ratios}
+        share, kmh, per_day, src = _rates_from_usage(name, usage, tread, study.cycle, warnings)
+        if not math.isfinite(share):
+            share = mc.auger_share
+            src["auger_share"] = "logs (the logged stretch, not the whole day: assumed representative)"
+        inputs.append(ans.MachineInputs(name, design, slip, ratios, share, kmh, per_day))
+        c_std.append(mc.parameter_rel_std)
+        nominal = mc.nominal if mc.nominal in slip else next(iter(slip))
+        rows.append({"machine": name, "design": design, "logs": mc.logs,
+                     "auger_on_standstill_s": mc.seconds["auger_on_standstill"],
+                     "auger_on_driving_s": mc.seconds["auger_on_driving"], "auger_off_s": mc.seconds["auger_off"],
+                     "mean_omega": mc.omega, "mean_mixture_mass": mc.mass,
+                     "slip_per_auger_hour": float(np.mean(slip[nominal])),
+                     "slip_per_auger_hour_spread": float(np.std([np.mean(v) for v in slip.values()])),
+                     "ratio_improved": ratios[nominal][impr] if nominal in ratios else math.nan,
+                     "sources": "; ".join(f"{k}: {v}" for k, v in src.items())})
+    if not inputs:
+        raise ValueError("no machine of the fleet has fused logs with the auger on: nothing is measured")
+    variants = [v for v in inputs[0].slip if all(v in m.slip for m in inputs)]
+    for m in inputs:
+        m.slip = {v: m.slip[v] for v in variants}
+        m.ratio = {v: m.ratio[v] for v in variants}
+    cs = float(np.mean(c_std)) if c_std else 0.0
+    cs = cs if math.isfinite(cs) else 0.0
+    prior = ans.prior_samples(k_band, l_band, cs, variants, n_samples, seed)
+    prior["gain"] = ans.fleet_gain_samples(inputs, prior, base, impr, area, usable, mode)
+    fit, tyres, posterior = None, pd.DataFrame(), None
+    used = {m.machine for m in inputs}
+    if tread is not None:
+        rd = tread[tread["machine"].isin(used)].reset_index(drop=True)
+        if len(rd):
+            exp = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
+                            {m.machine: m.km_per_hour for m in inputs}, mode)
+            fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed)
+            warnings += fit.warnings
+            posterior = fit.samples.copy()
+            posterior["gain"] = ans.fleet_gain_samples(inputs, posterior, base, impr, area, usable, mode)
+            tyres = ans.tyre_answers(inputs, rd, fit.samples, exp.slip, exp.background, area, usable, repl, mode)
+    best = posterior if posterior is not None else prior
+    mtab = pd.DataFrame(rows).merge(ans.machine_answers(inputs, best, base, impr, area, usable, mode),
+                                    on=["machine", "design"])
+    variant = fit.summary["preferred_variant"] if fit else variants[0]
+    ks = fit.grid["k_a"] if fit else np.exp(np.linspace(math.log(k_band[0]), math.log(k_band[1]), 61))
+    ls = fit.grid["L_bg"] if fit else np.linspace(*l_band, 61)
+    g = ans.gain_map(inputs, base, impr, ks, ls, variant, area, usable, mode)
+    kk, ll = np.meshgrid(ks, ls, indexing="ij")
+    gmap = pd.DataFrame({"k_a": kk.ravel(), "L_bg": ll.ravel(), "gain": g.ravel(),
+                         "density": fit.grid["density"].ravel() if fit else np.nan})
+    rungs = {"duty_cycles": {**ans.summarize_gain(prior["gain"]), "n": len(prior),
+                             "what": "measured duty cycles, wear law from the study bands"}}
+    if posterior is not None:
+        rungs["tread"] = {**ans.summarize_gain(posterior["gain"]), "n": len(posterior),
+                          "what": "measured duty cycles and tread readings (posterior of the wear law)"}
+    summary = {"machines": len(inputs), "machines_listed": int(len(machines)), "background": mode,
+               "L_bg_unit": "km" if mode == "distance" else "h", "k_a_band": list(k_band), "L_bg_band": list(l_band),
+               "variants": variants, "gain_map_variant": variant, "parameter_rel_std": cs,
+               "baseline": base, "improved": impr, "drive_speed": drive_speed, "rungs": rungs,
+               "fit": fit.summary if fit else None, "warnings": warnings,
+               "example": bool(machines.attrs.get("example") or (tread is not None and tread.attrs.get("example")))}
+    seg = pd.DataFrame(seg_rows)
+    return FleetResult(mtab, tyres, posterior if posterior is not None else prior.iloc[:0], prior, seg, gmap,
+                       summary)

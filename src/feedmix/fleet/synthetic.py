@@ -1,0 +1,147 @@
+"""A synthetic fleet twin with known truth: machines, short logs, usage and tread readings over months.
+
+Not measurements: every number comes from feedmix's own model and a chosen
+"true" wear law, so a test can check that the fleet assessment
+(:func:`feedmix.fleet.assess_fleet`) recovers k_a, the background wear and the
+fleet's gain inside their intervals.  Per machine (design alternating
+baseline / two-way): a mixture mass and auger speed, the daily operating
+hours, the auger's share of them and the km driven; a short log of the auger
+at standstill made by :func:`feedmix.fusion.synthetic.working_day_log`
+(paper model, sine law, MEMS-like noise); monthly usage with +-10 % scatter;
+monthly tread readings of both tyres with a depth gauge's error (0.3 mm
+standard deviation, assumed) from the wear law of :mod:`feedmix.wear`
+
+    depth = d0 - k_a S A_auger / A_tread - (usable / L_bg_km) km,
+
+S the true slip energy per auger hour, A_auger the cumulative auger hours.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .. import wear as wm
+from ..params import MixerParams
+from .wearfit import MM3
+
+#: Header comment of every file the twin writes.
+HEADER = "# SYNTHETIC fleet twin made by feedmix.fleet.synthetic (data/make_fleet_example.py): not measured data"
+
+
+@dataclass
+class FleetTwin:
+    """The twin's tables, logs and truth.
+
+    Attributes
+    ----------
+    machines, tread, usage : DataFrame
+        In the layout of :mod:`feedmix.fleet.tables` (``date`` as :class:`datetime.date`).
+    logs : dict
+        ``{machine: accelerometer log DataFrame (t, acc_lat)}``.
+    truth : dict
+        ``k_a`` [mm^3 J^-1], ``L_bg_km`` [km], per machine ``slip_per_auger_hour`` [J h^-1],
+        ``mass`` [kg], ``omega`` [rad s^-1], ``auger_share``, ``km_per_hour``, ``hours_per_day``.
+    """
+
+    machines: pd.DataFrame
+    tread: pd.DataFrame
+    usage: pd.DataFrame
+    logs: dict
+    truth: dict
+
+
+def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float = 1.2e-4,
+               L_bg_km: float = 35000.0, log_seconds: float = 90.0, rate: float = 50.0,
+               depth_error: float = 0.3e-3, sensor_height: float = 0.5, start=dt.date(2025, 1, 31),
+               wear: wm.WearParams | None = None, params: MixerParams | None = None) -> FleetTwin:
+    """Make the twin (module docstring).
+
+    Parameters
+    ----------
+    n_machines, months, seed : int
+        Machines (designs alternate, baseline first), monthly readings, seed.
+    k_a : float
+        True abradability [mm^3 J^-1].
+    L_bg_km : float
+        True background life [km].
+    log_seconds, rate : float
+        Length [s] and sample rate [Hz] of each machine's log.
+    depth_error : float
+        Standard deviation of a tread reading [m].
+    sensor_height : float
+        Accelerometer height above the centre of mass [m].
+    start : datetime.date
+        Date of the first reading (new tyres).
+    """
+    from ..fusion.synthetic import working_day_log
+
+    rng = np.random.default_rng(seed)
+    wear = wear or wm.WearParams()
+    params = params or MixerParams()
+    area, usable = wm.tread_area(wear), wm.usable_depth(wear)
+    mrows, trows, urows, logs, truth_m = [], [], [], {}, {}
+    for i in range(n_machines):
+        name = f"M{i + 1:02d}"
+        design = "baseline" if i % 2 == 0 else "two-way"
+        mass = float(rng.uniform(3000.0, 4400.0))
+        omega = float(rng.uniform(2.8, 3.5))
+        per_day = float(rng.uniform(2.0, 5.0))          # operating hours a day
+        share = float(rng.uniform(0.4, 0.8))            # auger hours per operating hour
+        kmh = float(rng.uniform(2.0, 8.0))              # km per operating hour
+        log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m), design,
+                                     log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i)
+        logs[name] = log
+        slip = np.asarray(truth["slip_energy"], float) / log_seconds * 3600.0   # [J per auger hour] per wheel
+        mrows.append({"machine": name, "design": design, "sensor_height_m": sensor_height,
+                      "notes": f"synthetic: {mass:.0f} kg, {omega:.2f} rad/s"})
+        d0 = 16e-3 + rng.normal(0.0, 0.2e-3, 2)
+        hours = aug = km = 0.0
+        date = start
+        for month in range(months + 1):
+            if month > 0:
+                nxt = _month_end(start, month)
+                days = (nxt - date).days
+                op = per_day * days * (1 + 0.1 * rng.standard_normal())
+                a = min(op, op * share * (1 + 0.05 * rng.standard_normal()))
+                k = kmh * op * (1 + 0.1 * rng.standard_normal())
+                hours, aug, km, date = hours + op, aug + a, km + k, nxt
+                urows.append({"machine": name, "date": date, "operating_hours": round(op, 2),
+                              "auger_hours": round(a, 2), "km": round(k, 1)})
+            for wheel, tyre in ((0, "left"), (1, "right")):
+                depth = d0[wheel] - k_a * MM3 * slip[wheel] * aug / area - usable / L_bg_km * km
+                trows.append({"machine": name, "tyre": tyre, "date": date, "hours": round(hours, 1),
+                              "depth_mm": round((depth + rng.normal(0.0, depth_error)) * 1e3, 1)})
+        truth_m[name] = {"design": design, "mass": mass, "omega": omega, "slip_per_auger_hour": slip.tolist(),
+                         "auger_share": share, "km_per_hour": kmh, "hours_per_day": per_day}
+    return FleetTwin(pd.DataFrame(mrows), pd.DataFrame(trows), pd.DataFrame(urows), logs,
+                     {"k_a": k_a, "L_bg_km": L_bg_km, "machines": truth_m, "depth_error": depth_error,
+                      "model": "paper", "contact": "sine"})
+
+
+def _month_end(start: dt.date, months: int) -> dt.date:
+    y, m = divmod(start.month - 1 + months, 12)
+    first_next = dt.date(start.year + y + (m + 1) // 12, (m + 1) % 12 + 1, 1)
+    return first_next - dt.timedelta(days=1)
+
+
+def true_fleet_gain(twin: FleetTwin, study, wear: wm.WearParams | None = None) -> float:
+    """The fleet gain the twin's truth implies (true slip, true wear law, the truth model's design ratio) [-]."""
+    from ..dutycycle import DutyCycle, Phase
+    from .answer import MachineInputs, fleet_gain_samples
+
+    wear = wear or study.wear
+    variant = f"{twin.truth['model']}/{twin.truth['contact']}"
+    inputs = []
+    for name, t in twin.truth["machines"].items():
+        day = DutyCycle((Phase("standstill", 60.0, t["omega"], t["mass"], t["mass"], 0.0, study.params.f, 1),))
+        ratio, _ = study.slip_ratios(day, t["design"], [study.baseline, study.improved], [variant])
+        inputs.append(MachineInputs(name, t["design"], {variant: t["slip_per_auger_hour"]}, ratio,
+                                    t["auger_share"], t["km_per_hour"], t["hours_per_day"]))
+    s = pd.DataFrame({"k_a": [twin.truth["k_a"]], "L_bg": [twin.truth["L_bg_km"]], "c": [1.0],
+                      "variant": pd.array([variant], dtype="string")})
+    return float(fleet_gain_samples(inputs, s, study.baseline, study.improved, wm.tread_area(wear),
+                                    wm.usable_depth(wear), "distance")[0])
