@@ -5,8 +5,9 @@ by the default pipeline before the study object and the run-folder catalog repla
 stage bodies.  It is run from a frozen copy of that definition
 (tests/data/reference/default/definition.toml: pipelines/default.toml as it was, the paper's
 sine law, with its relative paths pointing to the same data), so the test follows the code,
-not the default definition, which moves on (its contact law, its tables).  Every summary value and table cell must agree to 1e-9 relative: the same
-computation in another order may differ in the last bits, nothing more.  The fused log is
+not the default definition, which moves on (its contact law, its tables).  Every summary
+value and table cell must agree to 1e-9 relative: the same computation in another order may
+differ in the last bits, nothing more.  The fused log is
 compared to 1 %: the fusion is being reworked for non-stationary working days, and its
 accuracy against the known truth is tested in tests/fusion.
 """

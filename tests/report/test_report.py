@@ -15,7 +15,8 @@ from feedmix.cli import main
 from feedmix.report import ReportInputError, build_report, figures
 from feedmix.report.build import pct
 
-SECTION_ORDER = ["headline", "assumptions", "reproduction", "timeseries", "wear", "gain", "contact", "field", "provenance"]
+SECTION_ORDER = ["headline", "assumptions", "reproduction", "timeseries", "wear", "gain", "contact", "field",
+                 "provenance"]
 
 
 @pytest.fixture(scope="module")
