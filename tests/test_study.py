@@ -159,3 +159,17 @@ def test_gain_map_of_the_study_law_with_lines():
     import dataclasses
 
     assert dataclasses.replace(st, contact="physical").gain_map([0.5], [3.14]).contact == "tyre"
+
+
+def test_paper_reproduction_uses_the_papers_law():
+    """The reproduction and the runs from rest set feedmix against the paper's figures: the sine law, any day law."""
+    import dataclasses
+
+    sine = Study(MixerParams(), WearParams(), _short_day(), contact="sine")
+    tyre = dataclasses.replace(sine, contact="tyre")
+    assert tyre.paper_contact == "sine"
+    pd.testing.assert_frame_equal(tyre.reproduction(), sine.reproduction())
+    ex = tyre.example_series(seconds=2.0, rate=20.0)
+    laws = ex.windows.set_index("phase")["contact"]
+    assert set(laws["paper"]) == {"sine"}
+    assert set(laws[["mixing", "transport"]]) == {"tyre"}  # the phases' windows keep the day's law

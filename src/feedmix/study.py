@@ -382,8 +382,12 @@ class Study:
 
     @property
     def paper_contact(self) -> str:
-        """Contact law of the runs from rest: ``physical`` picks a law by phase, so the sine law there."""
-        return "sine" if self.contact == "physical" else self.contact
+        """Contact law of the paper reproduction and the runs from rest: the paper's sine law (eq. (5)).
+
+        They set feedmix against the paper's Fig. 3, 4, 6 and 7, which the paper computed with
+        that law, whatever law the study's day uses (its phase windows and the day do).
+        """
+        return "sine"
 
     # ------------------------------------------------------------------------------ comparison
     def compare(self, days: Mapping[str, DayResult] | None = None, wear: WearParams | None = None) -> Comparison:

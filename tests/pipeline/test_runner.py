@@ -51,9 +51,10 @@ def test_changed_parameter_reruns_only_dependent_stages(done):
     assert reasons["simulate"] == [] and reasons["ingest"] == [] and reasons["fuse"] == []
     assert "parameter wear.k_a 0.0001 -> 0.0002" in reasons["wear"]
     assert "parameter wear.k_a 0.0001 -> 0.0002" in reasons["gain"]
+    assert "parameter wear.k_a 0.0001 -> 0.0002" in reasons["contact"]  # its gains use k_a too
     again = states(quick(project, out, "wear.k_a=2e-4"))
-    assert again == {"simulate": "up to date", "wear": "ran", "gain": "ran", "ingest": "up to date",
-                     "fuse": "up to date", "report": "ran"}
+    assert again == {"simulate": "up to date", "wear": "ran", "gain": "ran", "contact": "ran",
+                     "ingest": "up to date", "fuse": "up to date", "report": "ran"}
 
 
 def test_changed_input_file_and_missing_output_are_reasons(done):
@@ -75,8 +76,8 @@ def test_force_and_from(done):
     project, out, _ = done
     assert set(states(quick(project, out, force=True)).values()) == {"ran"}
     r = states(quick(project, out, from_stage="fuse"))
-    assert r == {"simulate": "up to date", "wear": "up to date", "gain": "up to date", "ingest": "up to date",
-                 "fuse": "ran", "report": "ran"}
+    assert r == {"simulate": "up to date", "wear": "up to date", "gain": "up to date", "contact": "up to date",
+                 "ingest": "up to date", "fuse": "ran", "report": "ran"}
 
 
 def test_status_command_says_why(done):

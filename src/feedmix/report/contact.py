@@ -83,7 +83,9 @@ def contact_section(run: Run, fig) -> Section:
                            "Coulomb law's regularisation. Add it with -S 'study.contact_laws=[\"sine\", "
                            "\"physical\", \"tyre\"]'.", "note"))
     blocks.append(Para("The Monte Carlo, the sensitivity and the headline's interval are of this run's law only; the "
-                       "other laws' rows are at the default parameters, without an interval."))
+                       "other laws' rows are at the default parameters, without an interval. The paper reproduction "
+                       "and the runs from rest (like the paper's Fig. 3, 4, 6 and 7) use the paper's sine law "
+                       "whatever the run's law: they set feedmix against the paper's own figures."))
     gm, lines = data["gain_map"], data["breakaway_lines"]
     point = summary.get("default_point") or {}
     own = laws[laws["contact"] == summary["map_contact"]]
