@@ -129,7 +129,7 @@ def test_contact_comparison_is_the_comparison_under_each_law():
     assert by_law.loc["sine", "standstill_share"] > 0.3
     assert standing["tyre"] < 0.01 * standing["sine"]
     # a day's warnings are carried into its law's row, not dropped
-    assert by_law.loc["sine", "notes"] == "a phase without a steady state" and by_law.loc["tyre", "notes"] == ""
+    assert by_law.loc["sine", "warnings"] == "a phase without a steady state" and by_law.loc["tyre", "warnings"] == ""
     pd.testing.assert_frame_equal(cc.margins, bk.margins(st.params, st.cycle, ("baseline", "two-way"), "paper",
                                                          st.designs))
     s = cc.summary()

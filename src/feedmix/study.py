@@ -75,7 +75,7 @@ UNITS = {
     "mass": "kg", "omega": "rad s^-1", "V": "m s^-1", "f": "1", "seconds": "s", "rate": "Hz",
     "peak_x2": "m", "peak_phi": "rad", "peak_a2": "m s^-2", "window_slip_power": "W",
     "phase_slip_power": "W", "max_wheel_asymmetry": "m",
-    "contact": "", "study_law": "", "notes": "", "slip_energy_baseline": "J", "slip_energy_improved": "J",
+    "contact": "", "study_law": "", "warnings": "", "slip_energy_baseline": "J", "slip_energy_improved": "J",
     "standstill_share": "1", "f_breakaway": "1",
 }
 
@@ -235,7 +235,7 @@ class ContactComparison:
         share s [-], ratio r [-], slip_energy_baseline and slip_energy_improved [J] (per tyre and
         day, the baseline's first-worn tyre), standstill_share [-] (share of that baseline
         tyre's slip energy made in the phases with V = 0), life_baseline, life_improved [h],
-        notes (the day's warnings, e.g. phases integrated for want of a steady state; "" if none).
+        warnings (the days' warnings, e.g. phases integrated for want of a steady state; "" if none).
     margins : DataFrame
         Breakaway margins per design and phase (:func:`feedmix.breakaway.margins`; the
         ``tyre`` law linearised below breakaway, whatever the study's law).
@@ -593,15 +593,15 @@ class Study:
             ph = ph[(ph["design"] == self.baseline) & (ph["tyre"] == tyre)]
             total = float(ph["slip_energy"].sum())
             still = float(ph.loc[ph["phase"].isin(standing), "slip_energy"].sum())
-            notes = [w for d in pair.values() for w in d.meta.get("warnings", [])]
+            said = [w for d in pair.values() for w in d.meta.get("warnings", [])]
             rows.append({"contact": law, "study_law": law == self.contact, "gain": cmp_.gain, "share": cmp_.share,
                          "ratio": cmp_.ratio, "slip_energy_baseline": float(first["slip_energy_day"]),
                          "slip_energy_improved": float(impr["slip_energy_day"]),
                          "standstill_share": still / total if total > 0 else float("nan"),
                          "life_baseline": float(first["life_hours"]), "life_improved": float(impr["life_hours"]),
-                         "notes": "; ".join(notes)})
+                         "warnings": "; ".join(said)})
         table = pd.DataFrame(rows)
-        table["notes"] = table["notes"].astype("string")
+        table["warnings"] = table["warnings"].astype("string")
         return ContactComparison(table, margins(self.params, self.cycle, (self.baseline, self.improved), self.model,
                                                 self.designs))
 

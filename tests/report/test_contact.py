@@ -57,7 +57,7 @@ def test_section_formats_what_it_is_given(run_folder):
     run = read_run(run_folder)
     laws = run.contact["contact_laws"].copy()
     laws.loc[0, "gain"] = 0.5
-    laws.loc[0, "notes"] = "phase 'x' integrated from rest"
+    laws.loc[0, "warnings"] = "phase 'x' integrated from rest"
     run.contact = {**run.contact, "contact_laws": laws}
     sec = contact_section(run, _Figures())
     side = _tables(sec)["The same day and wear law under each contact law"]

@@ -72,9 +72,9 @@ def contact_section(run: Run, fig) -> Section:
                         "The same day and wear law under each contact law (default parameters; the baseline's "
                         "first-worn tyre)", {1, 2, 3, 4, 5, 6}, small=True))
     for _, r in laws.iterrows():
-        if isinstance(r["notes"], str) and r["notes"]:
+        if isinstance(r["warnings"], str) and r["warnings"]:
             blocks.append(Para(f"The {r['contact']} law has no periodic steady state in some phases, which were "
-                               f"integrated from rest instead, so its result depends on that start: {r['notes']}.",
+                               f"integrated from rest instead, so its result depends on that start: {r['warnings']}.",
                                "warning"))
     if "physical" not in set(laws["contact"]):
         blocks.append(Para("The physical law (rolling when driving, Coulomb standing) is not in this run's table: "
