@@ -370,11 +370,11 @@ def pipeline_status(config, out, sensors, sets, quiet, verbose):
     stale = [p for p in plans if p.enabled and not p.up_to_date]
     for p in plans:
         if not p.enabled:
-            click.echo(f"  {p.name:<9s} skipped (no field logs)")
+            click.echo(f"  {p.name:<10s} {p.reasons[0] if p.reasons else 'skipped'}")
         elif p.up_to_date:
-            click.echo(f"  {p.name:<9s} up to date")
+            click.echo(f"  {p.name:<10s} up to date")
         else:
-            click.echo(f"  {p.name:<9s} out of date: {p.reasons[0]}")
+            click.echo(f"  {p.name:<10s} out of date: {p.reasons[0]}")
             for r in p.reasons[1:]:
                 click.echo(f"  {'':<9s}   {r}")
     if stale:  # as `make -q` and `dvc status`: scripts and CI see that something is out of date

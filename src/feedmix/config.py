@@ -11,6 +11,7 @@ for every key with its documentation):
 ``[calibration]`` a tread-depth CSV and the design it was measured on
 ``[sensors]``     field logs to ingest and fuse, and how
 ``[fusion]``      settings of the Kalman fusion
+``[fleet]``       a fleet's machines, tread readings, logs and usage (docs/fleet.md)
 
 Relative file paths are resolved against the folder of the TOML file.
 ``-S a.b=value`` overrides deep-merge into the file before validation;
@@ -43,7 +44,7 @@ class ConfigError(FeedmixError, ValueError):
 
 
 TABLES = ("pipeline", "mixer", "wear", "designs", "duty_cycle", "study", "calibration", "sensors", "fusion",
-          "report")
+          "fleet", "report")
 
 #: [study] keys: default value, type, help.
 STUDY_KEYS = {
@@ -68,6 +69,15 @@ SENSOR_KEYS = {"logs": ([], list, "field-log CSV files"), "format": ("auto", str
                                        "Metadata.csv lies beside them (iOS axes have the opposite sign)")}
 FUSION_KEYS = {"calibrate": (False, bool, "fit unbalance, C2 and the contact coefficient by maximum likelihood")}
 # the other [fusion] keys are the fields of feedmix.fusion.FusionSettings (validated by it)
+FLEET_KEYS = {"machines": (None, str, "CSV of the machines: machine, design[, sensor_height_m][, notes]"),
+              "tread": (None, str, "CSV of tread readings: machine, tyre, date, hours[, km], depth_mm"),
+              "logs": (None, str, "folder with one sub-folder of logger files per machine"),
+              "usage": (None, str, "CSV of use per period: machine, date, operating_hours, auger_hours, km"),
+              "background": ("distance", str, "background wear per distance (km) or per operating hours"),
+              "samples": (1000, int, "samples of the wear law (posterior and prior)"),
+              "drive_speed": (None, float, "forward speed while driving [m/s]; the duty cycle's by default")}
+#: Most wear-law samples of the fleet assessment.
+MAX_FLEET_SAMPLES = 1_000_000
 #: Most Monte Carlo samples (about 5 h on 2 cores at the measured 50-60 samples/s).
 MAX_MONTE_CARLO = 1_000_000
 
@@ -89,6 +99,8 @@ class Config:
     extra: dict = field(default_factory=dict)
     #: The [fusion] table as a validated feedmix.fusion.FusionSettings (all keys but ``calibrate``).
     fusion_settings: object = None
+    #: The validated [fleet] table (paths as given; None values where not set).
+    fleet: dict = field(default_factory=dict)
 
     @property
     def base_dir(self) -> Path:
@@ -213,8 +225,10 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
         raise ConfigError(f"{where}: [fusion] {exc}") from None
     fusion = _section({"fusion": {k: v for k, v in fusion_raw.items() if k == "calibrate"}}, "fusion", FUSION_KEYS,
                       where)
+    fleet = _section(raw, "fleet", FLEET_KEYS, where)
     cfg = Config(path, raw, params, wear, cycle, designs, study, calibration, sensors, fusion,
-                 {k: raw[k] for k in ("pipeline", "report") if k in raw}, fusion_settings)
+                 {k: raw[k] for k in ("pipeline", "report") if k in raw}, fusion_settings, fleet)
+    _check_fleet(cfg, where)
     csv = calibration.get("tread_csv")
     if csv and not cfg.resolve(csv).is_file():
         raise ConfigError(f"{where}: calibration.tread_csv = {csv!r}: file not found (looked at {cfg.resolve(csv)})")
@@ -230,6 +244,53 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
     if sensors["design"] not in designs:
         raise ConfigError(f"{where}: sensors.design = {sensors['design']!r} is not a design")
     return cfg
+
+
+def _check_fleet(cfg: Config, where: str) -> None:
+    """[fleet]: machines required with any other key, files and folder present, tables readable and consistent.
+
+    The tables are read here (they are small), so a bad fleet stops the run before anything is written.
+    """
+    fl = cfg.fleet
+    if not any(fl[k] for k in ("machines", "tread", "logs", "usage")):
+        return
+    if not fl["machines"]:
+        raise ConfigError(f"{where}: [fleet] needs fleet.machines (a CSV: machine, design[, sensor_height_m])")
+    if fl["background"] not in ("distance", "hours"):
+        raise ConfigError(f"{where}: fleet.background = {fl['background']!r}; expected \"distance\" or \"hours\"")
+    if not 10 <= fl["samples"] <= MAX_FLEET_SAMPLES:
+        raise ConfigError(f"{where}: fleet.samples = {fl['samples']} must lie in [10, {MAX_FLEET_SAMPLES:,}]")
+    v = fl["drive_speed"]
+    if v is not None and not (math.isfinite(v) and 0 < v <= 15):
+        raise ConfigError(f"{where}: fleet.drive_speed = {v!r} must lie in (0, 15] m/s")
+    if not fl["logs"]:
+        raise ConfigError(f"{where}: [fleet] needs fleet.logs (a folder with one sub-folder of logs per machine): "
+                          "without logs no slip energy is measured")
+    for key in ("machines", "tread", "usage"):
+        if fl[key] and not cfg.resolve(fl[key]).is_file():
+            raise ConfigError(f"{where}: fleet.{key} = {fl[key]!r}: file not found (looked at {cfg.resolve(fl[key])})")
+    if not cfg.resolve(fl["logs"]).is_dir():
+        raise ConfigError(f"{where}: fleet.logs = {fl['logs']!r}: not a folder (looked at {cfg.resolve(fl['logs'])})")
+    from .fleet.tables import machine_logs, read_machines, read_tread, read_usage
+
+    machines = read_machines(cfg.resolve(fl["machines"]), cfg.designs)
+    if fl["tread"]:
+        read_tread(cfg.resolve(fl["tread"]), machines)
+    if fl["usage"]:
+        read_usage(cfg.resolve(fl["usage"]), machines)
+    logs = machine_logs(cfg.resolve(fl["logs"]), machines)
+    for m, files in logs.items():
+        stems = [p.stem for p in files]
+        dup = sorted({s for s in stems if stems.count(s) > 1})
+        if dup:
+            raise ConfigError(f"{where}: fleet.logs: machine {m!r} has two logs named {dup[0]!r}; names must differ")
+    if not any(logs.values()):
+        raise ConfigError(f"{where}: fleet.logs = {fl['logs']!r}: no machine has a log file")
+    heights = machines["sensor_height_m"]
+    if heights.isna().any() and cfg.fusion_settings.sensor_height is None:
+        m = machines.loc[heights.isna(), "machine"].iloc[0]
+        raise ConfigError(f"{where}: machine {m!r} has no sensor_height_m in fleet.machines and fusion.sensor_height "
+                          "is not set: the fusion needs the accelerometer's height above the centre of mass [m]")
 
 
 def _check_study_sizes(study: dict, where: str) -> None:
@@ -272,7 +333,8 @@ def _check_hopper(params: MixerParams, cycle: DutyCycle | None, where: str) -> N
 
 
 #: Keys whose values are file paths (resolved against the definition's folder).
-PATH_KEYS = (("calibration", "tread_csv"), ("sensors", "mapping"), ("sensors", "logs"))
+PATH_KEYS = (("calibration", "tread_csv"), ("sensors", "mapping"), ("sensors", "logs"), ("fleet", "machines"),
+             ("fleet", "tread"), ("fleet", "logs"), ("fleet", "usage"))
 
 
 def map_paths(raw: dict, fn) -> dict:

@@ -149,6 +149,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
     """
     w = study.wear
     warnings: list[str] = []
+    fusion_warnings: list[str] = []
+    notes: list[str] = []
     k_band = tuple(k_band or w.spec("k_a")["plausible"])
     l_name = "L_bg_km" if mode == "distance" else "L_bg"
     l_band = tuple(l_band or w.spec(l_name)["plausible"])
@@ -169,7 +171,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                             "readings are left out")
             continue
         mc = measured_cycle(name, design, logs)
-        warnings += [f"machine {name}: {x}" for x in mc.warnings]
+        fusion_warnings += [f"machine {name}: {x}" for x in mc.warnings]
         for log, s in logs.items():
             for seg in s.get("segments", []):
                 seg_rows.append({"machine": name, "log": log, "start_s": seg["start_s"], "end_s": seg["end_s"],
@@ -182,8 +184,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
             warnings.append(f"machine {name}: its logs hold no auger-on time; left out")
             continue
         day = measured_day(mc, study.params.f, study.params.m, drive_speed)
-        ratios, notes = study.slip_ratios(day, design, [base, impr], list(mc.slip_per_auger_hour))
-        warnings += [f"machine {name}: {n}" for n in notes]
+        ratios, ratio_notes = study.slip_ratios(day, design, [base, impr], list(mc.slip_per_auger_hour))
+        notes += [f"machine {name}: {n}" for n in ratio_notes]
         slip = {v: mc.slip_per_auger_hour[v] for v in ratios}
         share, kmh, per_day, src = _rates_from_usage(name, usage, tread, study.cycle, warnings)
         if not math.isfinite(share):
@@ -242,6 +244,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                "variants": variants, "gain_map_variant": variant, "parameter_rel_std": cs,
                "baseline": base, "improved": impr, "drive_speed": drive_speed, "rungs": rungs,
                "fit": fit.summary if fit else None, "warnings": warnings,
+               "fusion_warnings": fusion_warnings, "notes": notes,
                "example": bool(machines.attrs.get("example") or (tread is not None and tread.attrs.get("example")))}
     seg = pd.DataFrame(seg_rows)
     return FleetResult(mtab, tyres, posterior if posterior is not None else prior.iloc[:0], prior, seg, gmap,

@@ -218,6 +218,8 @@ def _entries():
     from ..sensors import UNITS as LOG_UNITS
     from ..simulate import COLUMNS as SIM_COLUMNS
 
+    from ..fleet.units import UNITS as FLEET_UNITS
+
     return (
         Dataset("timeseries", "datasets/timeseries", "partitioned", "simulate",
                 "simulated series: the paper's run from rest (phase=paper) and each phase's steady-state window",
@@ -245,6 +247,24 @@ def _entries():
         Dataset("fusion", "datasets/fusion", "partitioned", "fuse",
                 "Kalman-smoothed states, slip power, unbalance per log", ("log",), FUSION_COLUMNS, dictionary=False),
         Dataset("fusion_summaries", "fusion", "keyed_json", "fuse", "fusion summary with diagnostics per log"),
+        Dataset("fleet_fusion", "fleet/fusion.json", "json", "fleet_fuse",
+                "fusion summary of every fleet log, by machine and log"),
+        Dataset("fleet_machines", "datasets/fleet_machines", "table", "fleet",
+                "per machine: measured duty cycle, slip energy per auger hour, life and retrofit gain",
+                units=FLEET_UNITS),
+        Dataset("fleet_tyres", "datasets/fleet_tyres", "table", "fleet",
+                "per tyre: fitted depth at the last reading, remaining life and its date", units=FLEET_UNITS),
+        Dataset("fleet_posterior", "datasets/fleet_posterior", "table", "fleet",
+                "posterior samples of the wear law (k_a, L_bg, c, variant) and the fleet gain of each",
+                units=FLEET_UNITS),
+        Dataset("fleet_prior", "datasets/fleet_prior", "table", "fleet",
+                "samples of the wear law from the study bands and the fleet gain of each", units=FLEET_UNITS),
+        Dataset("fleet_segments", "datasets/fleet_segments", "table", "fleet",
+                "every fused segment of every fleet log (the measured duty cycles)", units=FLEET_UNITS),
+        Dataset("fleet_gain_map", "datasets/fleet_gain_map", "table", "fleet",
+                "the fleet gain over k_a x L_bg with the posterior density", units=FLEET_UNITS),
+        Dataset("fleet_summary", "fleet_summary.json", "json", "fleet",
+                "the evidence ladder's measured rungs, the wear-law fit, variants and warnings"),
         Dataset("report", "report.html", "files", "report", "the wear comparison report",
                 members=("report.html", "report.md", "figures")),
     )

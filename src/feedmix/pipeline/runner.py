@@ -123,7 +123,7 @@ def plan(cfg: Config, root: Path, logs=(), force: bool = False, from_stage: str 
     plans, rerun = [], set()
     for i, st in enumerate(STAGES):
         if not st.enabled(cfg, logs):
-            plans.append(StagePlan(st.name, False, ["skipped: no field logs"]))
+            plans.append(StagePlan(st.name, False, [f"skipped: {st.skipped}"]))
             continue
         reasons = reasons_for(st, lock.get(st.name), stage_inputs(st, cfg, flat, logs, lock), root, cfg, logs)
         reasons += [f"stage {u} re-runs first" for u in st.upstream if u in rerun and
@@ -204,7 +204,7 @@ def run(config=None, out=None, sets=(), sensors=(), force=False, from_stage=None
             p = plans[st.name]
             if not p.enabled:
                 _drop_stage(root, st, lock)
-                echo.line(f"{prefix} ... skipped (no field logs)")
+                echo.line(f"{prefix} ... skipped ({st.skipped})")
                 results.append((st.name, "skipped", 0.0))
                 continue
             inputs = stage_inputs(st, cfg, flat, sensors, lock)
@@ -348,6 +348,12 @@ def headline(root: Path) -> str | None:
 
     text = (f"durability gain of {c['improved']} over {c['baseline']}: median {pc(g['median'])}, 5-95 % "
             f"{pc(g['p05'])} to {pc(g['p95'])} (Monte Carlo, n = {g['n']}); {pc(c['gain'])} at the defaults")
+    if CATALOG["fleet_summary"].exists(root):
+        f = CATALOG["fleet_summary"].load(root)
+        top, what = (f["rungs"]["tread"], "measured duty cycles and tread readings") if "tread" in f["rungs"] else (
+            f["rungs"]["duty_cycles"], "measured duty cycles, wear law from the bands")
+        text += (f"\nfleet of {f['machines']} machines ({what}): median {pc(top['median'])}, 5-95 % "
+                 f"{pc(top['p05'])} to {pc(top['p95'])}")
     report = root / CATALOG["report"].path
     return text + (f" -> {report}" if report.is_file() else "")
 
@@ -373,8 +379,11 @@ def run_files(root: Path) -> dict:
 
 
 def load_inputs(names, root: Path) -> dict:
-    """The datasets ``names`` of the run folder, through the catalog."""
-    return {name: CATALOG[name].load(root) for name in names}
+    """The datasets ``names`` of the run folder, through the catalog (an optional input that is absent: None)."""
+    from .stages import OPTIONAL_READS
+
+    return {name: (None if name in OPTIONAL_READS and not CATALOG[name].exists(root) else CATALOG[name].load(root))
+            for name in names}
 
 
 def run_stage(st, cfg: Config, root: Path, staging: Path, sensors, jobs, pool, echo, prefix: str) -> None:

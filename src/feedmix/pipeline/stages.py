@@ -1,6 +1,6 @@
 """The pipeline's stages as pure nodes: what each reads (config keys, files, datasets) and returns.
 
-Stages, in order: simulate -> wear -> gain -> ingest -> fuse -> report.  A
+Stages, in order: simulate -> wear -> gain -> ingest -> fuse -> fleet_fuse -> fleet -> report.  A
 node takes the slice of the definition its stage declares
 (:class:`ConfigSlice`: reading an undeclared key fails, so nothing escapes the
 cache), the datasets it reads (loaded from the catalog by the runner) and a
@@ -78,7 +78,8 @@ class _GuardedObject:
 #: Config attribute -> the table it comes from (and whether it is a dict of keys).
 _ATTRS = {"params": ("mixer", False), "wear": ("wear", False), "cycle": ("duty_cycle", False),
           "designs": ("designs", False), "study": ("study", True), "calibration": ("calibration", True),
-          "sensors": ("sensors", True), "fusion": ("fusion", True), "fusion_settings": ("fusion", False)}
+          "sensors": ("sensors", True), "fusion": ("fusion", True), "fusion_settings": ("fusion", False),
+          "fleet": ("fleet", True)}
 
 
 class ConfigSlice:
@@ -155,6 +156,8 @@ class Stage:
         ``(cfg, logs) -> [paths]`` of input files whose content it depends on.
     enabled : callable
         ``(cfg, logs) -> bool``; a disabled stage is skipped (e.g. no field logs).
+    skipped : str
+        Why a disabled stage is skipped (``pipeline status``).
     """
 
     name: str
@@ -164,6 +167,7 @@ class Stage:
     reads: tuple = ()
     files: Callable = lambda cfg, logs: []
     enabled: Callable = lambda cfg, logs: True
+    skipped: str = "no field logs"
 
     @property
     def upstream(self) -> tuple:
@@ -351,6 +355,116 @@ def fuse_node(cfg, inputs, ctx: Context) -> dict:
     return {"fusion": Written(summaries), "fusion_summaries": summaries}
 
 
+# -------------------------------------------------------------------------------------------- fleet
+
+def _fleet_tables(cfg):
+    """The fleet's machines, tread readings and usage (read again: validation read them once)."""
+    from ..fleet.tables import read_machines, read_tread, read_usage
+
+    fl = cfg.fleet
+    machines = read_machines(cfg.resolve(fl["machines"]), cfg.designs)
+    tread = read_tread(cfg.resolve(fl["tread"]), machines) if fl["tread"] else None
+    usage = read_usage(cfg.resolve(fl["usage"]), machines) if fl["usage"] else None
+    return machines, tread, usage
+
+
+def fleet_log_files(cfg) -> dict:
+    """``{machine: [log files]}`` of the fleet's logs folder."""
+    from ..fleet.tables import machine_logs, read_machines
+
+    machines = read_machines(cfg.resolve(cfg.fleet["machines"]), cfg.designs)
+    return machine_logs(cfg.resolve(cfg.fleet["logs"]), machines)
+
+
+def _fleet_machine_task(args):
+    """One machine: ingest and fuse each of its logs; return ``{log name: fusion summary}`` (runs on a worker)."""
+    from ..fusion import fuse
+    from ..sensors import ingest_file
+
+    machine, design, height, paths, params, settings, fmt, mapping, axes, rate, platform = args
+    out = {}
+    for path in paths:
+        try:
+            log, _report = ingest_file(path, fmt, mapping, axes, rate, platform=platform)
+            res = fuse(log, params, design, settings.replace(sensor_height=height))
+        except InputFileError as exc:
+            return machine, exc, None
+        except FeedmixError as exc:
+            return machine, InputFileError(path, str(exc)), None
+        out[path.stem] = {k: v for k, v in res.summary.items() if k != "timing_s"}
+    return machine, None, out
+
+
+def fleet_fuse_node(cfg, inputs, ctx: Context) -> dict:
+    """Ingest and fuse every fleet machine's logs, one task per machine."""
+    import math
+
+    from ..designs import get_design
+
+    from ..fleet.tables import read_machines
+
+    machines = read_machines(cfg.resolve(cfg.fleet["machines"]), cfg.designs)
+    files = fleet_log_files(cfg)
+    s = cfg.sensors
+    mapping = cfg.resolve(s["mapping"]) if s["mapping"] else None
+    axes = [s["axis"]] if s["axis"] else []
+    tasks = []
+    for _, m in machines.iterrows():
+        if not files.get(m["machine"]):
+            continue
+        h = m["sensor_height_m"]
+        height = float(h) if math.isfinite(h) else cfg.fusion_settings.sensor_height
+        tasks.append((m["machine"], get_design(m["design"], cfg.designs), height, files[m["machine"]], cfg.params,
+                      cfg.fusion_settings, s["format"], mapping, axes, s["rate"], s["platform"]))
+    fused = {}
+    for done, (machine, error, out) in enumerate(ctx.executor.map(_fleet_machine_task, tasks), start=1):
+        if error is not None:
+            raise error
+        fused[machine] = out
+        ctx.log(f"fleet_fuse: machine {machine}: {len(out)} log(s) fused")
+        ctx.progress(done, len(tasks))
+    return {"fleet_fusion": fused}
+
+
+def fleet_node(cfg, inputs, ctx: Context) -> dict:
+    """Measured duty cycles, the joint wear-law fit, lives and the retrofit gain of the fleet."""
+    from ..fleet import assess_fleet
+
+    machines, tread, usage = _fleet_tables(cfg)
+    fl = cfg.fleet
+    res = assess_fleet(_study(cfg), machines, inputs["fleet_fusion"], tread, usage, fl["background"],
+                       n_samples=fl["samples"], seed=cfg.study["seed"], drive_speed=fl["drive_speed"])
+    for w in res.summary["warnings"]:
+        ctx.warn(f"fleet: {w}")
+    kinds: dict = {}
+    for logs in inputs["fleet_fusion"].values():
+        for s in logs.values():
+            for k in s.get("warning_kinds", []):
+                kinds[k] = kinds.get(k, 0) + 1
+    if kinds:  # one line, not one per log: the report and fleet_summary.json list them
+        ctx.warn("fleet: fusion warnings on the fleet's logs: " + ", ".join(f"{k} {n}x" for k, n in kinds.items())
+                 + " (listed in fleet_summary.json and the report)")
+    for w in res.summary["fusion_warnings"]:
+        ctx.log(f"fleet: {w}")
+    top = res.summary["rungs"].get("tread") or res.summary["rungs"]["duty_cycles"]
+    ctx.log(f"fleet: {res.summary['machines']} machines, fleet gain {top['median']:+.1%} "
+            f"[{top['p05']:+.1%}, {top['p95']:+.1%}]")
+    return {"fleet_machines": res.machines, "fleet_tyres": res.tyres, "fleet_posterior": res.posterior,
+            "fleet_prior": res.prior, "fleet_segments": res.segments, "fleet_gain_map": res.gain_map,
+            "fleet_summary": res.summary}
+
+
+def _has_fleet(cfg, logs) -> bool:
+    return bool(cfg.fleet.get("machines"))
+
+
+def _fleet_files(cfg, logs, tables=("machines", "tread", "usage")) -> list:
+    """The fleet's input files a stage depends on: the named tables and every log file."""
+    fl = cfg.fleet
+    out = [cfg.resolve(fl[k]) for k in tables if fl[k]]
+    return out + [p for files in fleet_log_files(cfg).values() for p in files]
+
+
 # ------------------------------------------------------------------------------------------- report
 
 def report_node(cfg, inputs, ctx: Context) -> dict:
@@ -368,7 +482,12 @@ _PAIR = ("study.baseline", "study.improved", "study.model", "study.contact", "st
 
 #: What the report reads: every dataset and summary of the earlier stages.
 REPORT_READS = ("timeseries", "windows", "slip", "reproduction", "simulate_summary", "wear", "tyres", "wear_summary",
-                "gain", "sensitivity", "gain_summary", "ingest_reports", "fusion", "fusion_summaries")
+                "gain", "sensitivity", "gain_summary", "ingest_reports", "fusion", "fusion_summaries",
+                "fleet_machines", "fleet_tyres", "fleet_posterior", "fleet_gain_map", "fleet_summary")
+
+#: Report inputs that exist only when their stage ran (field logs, a fleet).
+OPTIONAL_READS = ("ingest_reports", "fusion", "fusion_summaries", "fleet_machines", "fleet_tyres", "fleet_posterior",
+                  "fleet_gain_map", "fleet_summary")
 
 STAGES: tuple[Stage, ...] = (
     Stage("simulate", "both designs over the duty cycle",
@@ -387,6 +506,16 @@ STAGES: tuple[Stage, ...] = (
           enabled=_has_logs),
     Stage("fuse", "Kalman fusion of the logs with the model", ("mixer", "designs", "fusion", "sensors.design"),
           fuse_node, reads=("logs",), enabled=_has_logs),
+    Stage("fleet_fuse", "ingest and fuse the fleet's logs, per machine",
+          ("mixer", "designs", "fusion", "fleet.machines", "fleet.logs", "sensors.format", "sensors.mapping",
+           "sensors.axis", "sensors.rate", "sensors.platform"), fleet_fuse_node,
+          files=lambda cfg, logs: _fleet_files(cfg, logs, ("machines",)) if _has_fleet(cfg, logs) else [],
+          enabled=_has_fleet, skipped="no [fleet]"),
+    Stage("fleet", "measured duty cycles, joint wear-law fit, lives and gain of the fleet",
+          ("mixer", "designs", "duty_cycle", "wear", "fleet") + _PAIR + ("study.seed",), fleet_node,
+          reads=("fleet_fusion",),
+          files=lambda cfg, logs: _fleet_files(cfg, logs) if _has_fleet(cfg, logs) else [],
+          enabled=_has_fleet, skipped="no [fleet]"),
     Stage("report", "the wear comparison report", ("report",), report_node, reads=REPORT_READS),
 )
 
@@ -403,6 +532,7 @@ def effective_config(cfg: Config) -> dict:
         "mixer": cfg.params.to_dict(), "wear": cfg.wear.to_dict(), "study": cfg.study,
         "calibration": cfg.calibration, "sensors": cfg.sensors,
         "fusion": {**dataclasses.asdict(cfg.fusion_settings), "calibrate": cfg.fusion["calibrate"]},
+        "fleet": cfg.fleet,
         "duty_cycle": cfg.raw.get("duty_cycle", {}),
         "designs": cfg.raw.get("designs", {}),
         "report": cfg.raw.get("report", {}),

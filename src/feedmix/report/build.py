@@ -96,19 +96,20 @@ def read_run(results: str | Path) -> Run:
     """
     from ..pipeline.catalog import CATALOG, CatalogError
     from ..pipeline.runner import run_files
-    from ..pipeline.stages import get_stage
+    from ..pipeline.stages import OPTIONAL_READS, get_stage
 
     root = Path(results)
     if not root.is_dir():
         raise ReportInputError(f"{root}: no such run folder; run `feedmix pipeline run --out {root}` first")
     reads = get_stage("report").reads
-    optional = {"ingest_reports", "fusion", "fusion_summaries"}
+    optional = set(OPTIONAL_READS)
     missing = [CATALOG[n].path for n in reads if n not in optional and not CATALOG[n].exists(root)]
     if missing:
         raise ReportInputError(f"{root}: not a finished feedmix run (missing {', '.join(missing)}); "
                                f"run `feedmix pipeline run --out {root}` first")
     try:
-        inputs = {n: CATALOG[n].load(root) for n in reads}
+        inputs = {n: (None if n in optional and not CATALOG[n].exists(root) else CATALOG[n].load(root))
+                  for n in reads}
     except CatalogError as exc:
         raise ReportInputError(str(exc)) from None
     return Run.from_inputs(inputs, run_files(root))

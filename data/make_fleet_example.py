@@ -1,0 +1,54 @@
+"""Write data/fleet-example/: a SYNTHETIC fleet twin for pipelines/fleet-example.toml (not measured data).
+
+Twelve mixer wagons (baseline and two-way augers alternating), each with a
+90 s accelerometer log of its auger at standstill (phyphox CSV), monthly
+usage over 18 months and monthly tread readings of both tyres with a depth
+gauge's 0.3 mm error, all made by feedmix.fleet.synthetic.fleet_twin from a
+known wear law: k_a = 1.2e-4 mm^3/J and a background life of 35 000 km.
+Every table's first line says it is synthetic; the logs (phyphox CSV has no
+comment lines) say it in their names, and README.md beside them.  Run from the repository root:
+
+    python data/make_fleet_example.py
+"""
+
+from pathlib import Path
+
+from feedmix.fleet.synthetic import HEADER, fleet_twin
+from feedmix.fusion.synthetic import write_phyphox_csv
+
+SEED = 7
+README = """# data/fleet-example: a SYNTHETIC fleet twin (not measured data)
+
+Made by `python data/make_fleet_example.py` (feedmix.fleet.synthetic.fleet_twin, seed 7): twelve
+mixer wagons, baseline and two-way augers alternating; per machine a 90 s phyphox accelerometer log of the
+auger at standstill (simulated by feedmix's paper model with the sine law and MEMS-like sensor errors),
+monthly usage over 18 months (machines/usage.csv) and monthly tread readings of both tyres with a 0.3 mm
+depth-gauge error (tread.csv), from a known wear law: k_a = 1.2e-4 mm^3/J, background life 35 000 km.
+`feedmix pipeline run --config fleet-example` should recover them inside its intervals.
+"""
+
+
+def write_csv(df, path):
+    path.write_text(HEADER + "\n" + df.to_csv(index=False, lineterminator="\n"))
+
+
+def main(root: Path = Path(__file__).resolve().parents[1], n_machines: int = 12) -> Path:
+    out = root / "data" / "fleet-example"
+    twin = fleet_twin(n_machines, seed=SEED)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    write_csv(twin.machines, out / "machines.csv")
+    write_csv(twin.tread, out / "tread.csv")
+    write_csv(twin.usage, out / "usage.csv")
+    for i, (name, log) in enumerate(twin.logs.items()):
+        folder = out / "logs" / name
+        folder.mkdir(exist_ok=True)
+        # phyphox CSV has no comment lines: the file name and README.md say it is synthetic
+        write_phyphox_csv(log, folder / "synthetic-standstill.csv", seed=SEED * 1000 + i)
+    (out / "README.md").write_text(README)
+    print(f"wrote {out}: {n_machines} machines, {len(twin.tread)} tread readings, {len(twin.usage)} usage rows; "
+          f"truth k_a = {twin.truth['k_a']:g} mm^3/J, L_bg = {twin.truth['L_bg_km']:g} km")
+    return out
+
+
+if __name__ == "__main__":
+    main()
