@@ -1,0 +1,93 @@
+"""The fleet assessment on the synthetic twin: logs fused, wear law fitted, the fleet's gain recovered."""
+
+import numpy as np
+import pytest
+
+from feedmix.fleet import assess_fleet
+from feedmix.fleet.synthetic import fleet_twin, true_fleet_gain
+from feedmix.fusion import FusionSettings, fuse
+from feedmix.study import Study
+from feedmix.dutycycle import DutyCycle, Phase
+from feedmix.params import MixerParams
+from feedmix.wear import WearParams
+
+DAY = DutyCycle((Phase("mixing", 600.0, 3.14, 4000.0, 4000.0, 0.0, 0.5, 1),
+                 Phase("transport", 300.0, 3.14, 4000.0, 4000.0, 4.2, 0.5, 1)))
+
+
+@pytest.fixture(scope="module")
+def twin():
+    return fleet_twin(12, seed=7)
+
+
+@pytest.fixture(scope="module")
+def study():
+    return Study(MixerParams(), WearParams(), DAY)
+
+
+@pytest.fixture(scope="module")
+def fused(twin, study):
+    out = {}
+    for _, m in twin.machines.iterrows():
+        res = fuse(twin.logs[m["machine"]], study.params, m["design"], FusionSettings(sensor_height=0.5))
+        out[m["machine"]] = {"log": res.summary}
+    return out
+
+
+def _tread(twin, names):
+    t = twin.tread[twin.tread["machine"].isin(names)].reset_index(drop=True)
+    t["km"] = np.nan
+    t["wheel"] = t["tyre"].map({"left": 1, "right": 3})
+    t["line"] = np.arange(len(t)) + 2
+    return t
+
+
+def _assess(twin, study, fused, n):
+    names = list(twin.machines["machine"][:n])
+    machines = twin.machines[twin.machines["machine"].isin(names)].reset_index(drop=True)
+    usage = twin.usage[twin.usage["machine"].isin(names)].reset_index(drop=True)
+    return assess_fleet(study, machines, {k: fused[k] for k in names}, _tread(twin, names), usage, n_samples=2000)
+
+
+@pytest.fixture(scope="module")
+def result(twin, study, fused):
+    return _assess(twin, study, fused, 12)
+
+
+def test_truth_inside_the_90_percent_intervals(twin, study, result):
+    fit = result.summary["fit"]
+    assert fit["separated"]
+    assert fit["k_a"]["p05"] <= twin.truth["k_a"] <= fit["k_a"]["p95"]
+    assert fit["L_bg"]["p05"] <= twin.truth["L_bg_km"] <= fit["L_bg"]["p95"]
+    g = result.summary["rungs"]["tread"]
+    assert g["p05"] <= true_fleet_gain(twin, study) <= g["p95"]
+
+
+def test_tread_readings_narrow_the_answer(result):
+    r = result.summary["rungs"]
+    assert r["tread"]["p95"] - r["tread"]["p05"] < 0.2 * (r["duty_cycles"]["p95"] - r["duty_cycles"]["p05"])
+
+
+def test_intervals_narrow_as_machines_are_added(twin, study, fused, result):
+    few = _assess(twin, study, fused, 4).summary
+    many = result.summary
+    ratio = {s: np.log(x["fit"]["k_a_posterior"]["p95"] / x["fit"]["k_a_posterior"]["p05"]) for s, x in
+             (("few", few), ("many", many))}
+    assert ratio["many"] < ratio["few"]
+    width = {s: x["fit"]["L_bg_posterior"]["p95"] - x["fit"]["L_bg_posterior"]["p05"] for s, x in
+             (("few", few), ("many", many))}
+    assert width["many"] < width["few"]
+
+
+def test_measured_duty_cycles_and_remaining_lives(twin, result):
+    m = result.machines.set_index("machine")
+    for name, t in twin.truth["machines"].items():
+        # the fused mixture mass from the unbalance, m = F / (omega^2 R): within 15 %.  A known bias: the
+        # filter keeps the nominal hopper mass m2 (7500 kg with 4000 kg of mixture) while the twin's hopper
+        # holds the machine's load, so a 3100 kg load reads about 12 % heavy (docs/fleet.md, limits)
+        assert m.loc[name, "mean_mixture_mass"] == pytest.approx(t["mass"], rel=0.15)
+        assert m.loc[name, "mean_omega"] == pytest.approx(t["omega"], rel=0.01)
+        assert m.loc[name, "auger_share"] == pytest.approx(t["auger_share"], rel=0.1)
+    ty = result.tyres
+    assert len(ty) == 24 and (ty["remaining_hours_p05"] <= ty["remaining_hours"]).all()
+    assert (ty["remaining_hours"] <= ty["remaining_hours_p95"]).all() and (ty["remaining_days"] > 0).all()
