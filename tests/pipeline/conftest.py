@@ -7,7 +7,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 # small Monte Carlo and short example series: the wiring is tested here, the numbers elsewhere
-SMALL = ["study.monte_carlo_samples=16", "study.timeseries_seconds=4.0"]
+SMALL = ["study.monte_carlo_samples=16", "study.timeseries_seconds=4.0",
+         # the calibration path: the default itself names no tread readings
+         'calibration.tread_csv="../data/tread_depths_example.csv"']
 
 
 @pytest.fixture

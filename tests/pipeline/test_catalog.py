@@ -22,7 +22,8 @@ def test_every_output_belongs_to_one_stage_and_stage_outputs_come_from_the_catal
 def test_upstream_is_derived_from_what_a_stage_reads():
     assert get_stage("wear").upstream == ("simulate",)
     assert get_stage("fuse").upstream == ("ingest",)
-    assert set(get_stage("report").upstream) == {"simulate", "wear", "gain", "ingest", "fuse"}
+    assert get_stage("fleet").upstream == ("fleet_fuse",)
+    assert set(get_stage("report").upstream) == {"simulate", "wear", "gain", "ingest", "fuse", "fleet"}
     order = [s.name for s in STAGES]
     for st in STAGES:  # every stage runs after the ones it reads
         assert all(order.index(u) < order.index(st.name) for u in st.upstream), st.name

@@ -18,7 +18,8 @@ LOG_STEM = "field_log_synthetic"
 
 def build_run(root: Path, with_logs: bool = True, mc_samples: int = 50) -> Path:
     """Run the default pipeline, cut down, into ``root``; return ``root``."""
-    sets = [f"study.monte_carlo_samples={mc_samples}", "study.timeseries_seconds=4.0"]
+    sets = [f"study.monte_carlo_samples={mc_samples}", "study.timeseries_seconds=4.0",
+            'calibration.tread_csv="../data/tread_depths_example.csv"']  # the calibration path
     if not with_logs:
         sets.append("sensors.logs=[]")
     run(ROOT / "pipelines" / "default.toml", root, sets, jobs=1, verbosity=-1)

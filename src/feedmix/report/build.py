@@ -25,6 +25,7 @@ import pandas as pd
 from .. import __version__
 from ..errors import FeedmixError
 from . import figures as fg
+from . import fleet as fleet_report
 from . import html as html_render
 from . import markdown as md_render
 from .document import Bullets, Document, Figure, Headline, Para, Pre, Section, Table
@@ -68,6 +69,12 @@ class Run:
     lock: dict | None = None
     config_text: str | None = None
     run_info: dict | None = None
+    #: The fleet's results (None without a [fleet]): summary and its tables.
+    fleet_summary: dict | None = None
+    fleet_machines: pd.DataFrame | None = None
+    fleet_tyres: pd.DataFrame | None = None
+    fleet_posterior: pd.DataFrame | None = None
+    fleet_gain_map: pd.DataFrame | None = None
 
     @classmethod
     def from_inputs(cls, inputs: dict, run_files: dict) -> "Run":
@@ -86,7 +93,9 @@ class Run:
                    tyres=inputs["tyres"], gain=inputs["gain"], sensitivity=inputs["sensitivity"],
                    timeseries=dict(inputs["timeseries"].items()), windows=inputs.get("windows"), logs=logs,
                    lock=run_files.get("lock"), config_text=run_files.get("config_text"),
-                   run_info=run_files.get("run_info"))
+                   run_info=run_files.get("run_info"), fleet_summary=inputs.get("fleet_summary"),
+                   fleet_machines=inputs.get("fleet_machines"), fleet_tyres=inputs.get("fleet_tyres"),
+                   fleet_posterior=inputs.get("fleet_posterior"), fleet_gain_map=inputs.get("fleet_gain_map"))
 
 
 def read_run(results: str | Path) -> Run:
@@ -215,6 +224,8 @@ def headline_section(run: Run, fig: _Figures) -> Section:
                      f"per h).{example}"))
     else:
         rows.append(("Gain with the calibrated k_a", "not calibrated", "the run's definition names no tread-depth CSV"))
+    if run.fleet_summary:  # the evidence ladder first (its first rung is the Monte Carlo's row)
+        rows = fleet_report.ladder_rows(g, run.fleet_summary) + rows[1:]
     top = g["largest_swing"]
     s_needed = c["share_for_claim"]
     blocks = [
@@ -639,6 +650,10 @@ def assemble(run: Run, progress=None) -> Document:
     doc.sections.append(wear_section(run, fig))
     doc.sections.append(gain_section(run, fig))
     doc.sections.extend(fieldlog_section(run, fig))
+    if run.fleet_summary:
+        doc.sections.append(fleet_report.fleet_section(run.fleet_summary, run.fleet_machines, run.fleet_tyres,
+                                                       run.fleet_posterior, run.fleet_gain_map, run.gain_summary,
+                                                       fig))
     doc.sections.append(provenance_section(run))
     return doc
 

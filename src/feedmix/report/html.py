@@ -26,6 +26,7 @@ CSS = """
 body { font-family: "DejaVu Sans", "Helvetica Neue", Arial, sans-serif; color: var(--ink); margin: 0;
        line-height: 1.45; font-size: 15px; background: #fff; }
 main { max-width: 62rem; margin: 0 auto; padding: 1.5rem 1.5rem 4rem; }
+p, li { overflow-wrap: anywhere; }  /* long paths and overrides break instead of widening a phone page */
 h1 { font-size: 1.7rem; margin: 0.2rem 0 0.2rem; color: var(--accent); }
 .subtitle { color: var(--muted); margin: 0 0 1rem; }
 h2 { font-size: 1.3rem; margin: 2.2rem 0 0.6rem; padding-bottom: 0.2rem; border-bottom: 2px solid var(--accent); }
