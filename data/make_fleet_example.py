@@ -4,7 +4,7 @@ Twelve mixer wagons (baseline and two-way augers alternating), each with a
 90 s accelerometer log of its auger at standstill (phyphox CSV), monthly
 usage over 18 months and monthly tread readings of both tyres with a depth
 gauge's 0.3 mm error, all made by feedmix.fleet.synthetic.fleet_twin from a
-known wear law: k_a = 1.2e-4 mm^3/J and a background life of 35 000 km.
+known wear law: k_a = 1.2e-4 mm^3/J and a background life of 15 000 km.
 Every table's first line says it is synthetic; the logs (phyphox CSV has no
 comment lines) say it in their names, and README.md beside them.  Run from the repository root:
 
@@ -23,7 +23,7 @@ Made by `python data/make_fleet_example.py` (feedmix.fleet.synthetic.fleet_twin,
 mixer wagons, baseline and two-way augers alternating; per machine a 90 s phyphox accelerometer log of the
 auger at standstill (simulated by feedmix's paper model with the sine law and MEMS-like sensor errors),
 monthly usage over 18 months (machines/usage.csv) and monthly tread readings of both tyres with a 0.3 mm
-depth-gauge error (tread.csv), from a known wear law: k_a = 1.2e-4 mm^3/J, background life 35 000 km.
+depth-gauge error (tread.csv), from a known wear law: k_a = 1.2e-4 mm^3/J, background life 15 000 km.
 `feedmix pipeline run --config fleet-example` should recover them inside its intervals.
 """
 

@@ -43,8 +43,8 @@ class ConfigError(FeedmixError, ValueError):
     """A pipeline definition has an unknown key, a wrong type or a missing file."""
 
 
-TABLES = ("pipeline", "mixer", "wear", "designs", "duty_cycle", "study", "calibration", "sensors", "fusion",
-          "fleet", "report")
+TABLES = ("pipeline", "mixer", "wear", "designs", "duty_cycle", "study", "bands", "calibration", "sensors",
+          "fusion", "fleet", "report")
 
 #: [study] keys: default value, type, help.
 STUDY_KEYS = {
@@ -53,6 +53,8 @@ STUDY_KEYS = {
     "model": ("paper", str, "model variant: paper, coupled"),
     "contact": ("sine", str, "contact law: sine, rolling, coulomb, physical (rolling when driving, coulomb at rest)"),
     "method": ("fast", str, "day simulation: fast (periodic steady state) or transient"),
+    "background": ("distance", str, "background tyre wear per km driven (wear.L_bg_km) or per operating hours "
+                                    "(wear.L_bg)"),
     "monte_carlo_samples": (1000, int, "samples of the uncertainty study"),
     "seed": (1, int, "seed of the Monte Carlo"),
     "timeseries_seconds": (20.0, float, "length of the example time series per design and phase [s]"),
@@ -73,7 +75,6 @@ FLEET_KEYS = {"machines": (None, str, "CSV of the machines: machine, design[, se
               "tread": (None, str, "CSV of tread readings: machine, tyre, date, hours[, km], depth_mm"),
               "logs": (None, str, "folder with one sub-folder of logger files per machine"),
               "usage": (None, str, "CSV of use per period: machine, date, operating_hours, auger_hours, km"),
-              "background": ("distance", str, "background wear per distance (km) or per operating hours"),
               "samples": (1000, int, "samples of the wear law (posterior and prior)"),
               "drive_speed": (None, float, "forward speed while driving [m/s]; the duty cycle's by default")}
 #: Most wear-law samples of the fleet assessment.
@@ -101,6 +102,9 @@ class Config:
     fusion_settings: object = None
     #: The validated [fleet] table (paths as given; None values where not set).
     fleet: dict = field(default_factory=dict)
+    #: The study bands (feedmix.bands.Band, resolved) and the relative spread of the phase durations.
+    bands: tuple = ()
+    duration_spread: float = 0.3
 
     @property
     def base_dir(self) -> Path:
@@ -212,6 +216,19 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
         raise ConfigError(f"{where}: study.method = {study['method']!r}; known: fast, transient")
     _check_study_sizes(study, where)
     _check_hopper(params, cycle, where)
+    if study["background"] not in ("distance", "hours"):
+        raise ConfigError(f"{where}: study.background = {study['background']!r}; expected \"distance\" or \"hours\"")
+    if study["background"] == "distance" and cycle is not None and not any(ph.V > 0 for ph in cycle.phases):
+        raise ConfigError(f"{where}: study.background = \"distance\" needs a duty cycle that drives (a phase with "
+                          "V > 0); set study.background = \"hours\" for a stationary mixer")
+    from .bands import resolve_bands
+
+    if not isinstance(raw.get("bands", {}), dict):
+        raise ConfigError(f"{where}: [bands] must be a table")
+    try:
+        bands, spread = resolve_bands(raw.get("bands"), params, wear, study["contact"], study["background"], where)
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
     calibration = _section(raw, "calibration", CALIBRATION_KEYS, where)
     sensors = _section(raw, "sensors", SENSOR_KEYS, where)
     fusion_raw = raw.get("fusion", {})
@@ -228,6 +245,7 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
     fleet = _section(raw, "fleet", FLEET_KEYS, where)
     cfg = Config(path, raw, params, wear, cycle, designs, study, calibration, sensors, fusion,
                  {k: raw[k] for k in ("pipeline", "report") if k in raw}, fusion_settings, fleet)
+    cfg.bands, cfg.duration_spread = bands, spread
     _check_fleet(cfg, where)
     csv = calibration.get("tread_csv")
     if csv and not cfg.resolve(csv).is_file():
@@ -256,8 +274,6 @@ def _check_fleet(cfg: Config, where: str) -> None:
         return
     if not fl["machines"]:
         raise ConfigError(f"{where}: [fleet] needs fleet.machines (a CSV: machine, design[, sensor_height_m])")
-    if fl["background"] not in ("distance", "hours"):
-        raise ConfigError(f"{where}: fleet.background = {fl['background']!r}; expected \"distance\" or \"hours\"")
     if not 10 <= fl["samples"] <= MAX_FLEET_SAMPLES:
         raise ConfigError(f"{where}: fleet.samples = {fl['samples']} must lie in [10, {MAX_FLEET_SAMPLES:,}]")
     v = fl["drive_speed"]

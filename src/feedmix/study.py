@@ -50,8 +50,7 @@ from .wear import WearParams
 #: The paper's claim: the two-way auger makes the tyres last 16-20 % longer (Abstract, Conclusions 3).
 PAPER_CLAIM = (0.16, 0.20)
 
-#: Relative spread of each phase duration in the uncertainty study (assumed: +-30 %).
-DURATION_SPREAD = 0.3
+from .bands import DURATION_SPREAD  # noqa: E402  relative spread of each phase duration (assumed: +-30 %)
 
 #: Window of the paper's simulation from rest [s] and its sample rate [Hz] (the time axis of Fig. 3, 4, 6, 7).
 PAPER_SERIES = (20.0, 100.0)
@@ -289,13 +288,41 @@ class Study:
     method: str = "fast"
     claim: tuple = PAPER_CLAIM
     duration_spread: float = DURATION_SPREAD
+    #: Background wear per operating ``hours`` (L_bg) or per ``distance`` driven (L_bg_km).
+    background: str = "hours"
+    #: The study bands (:func:`feedmix.bands.resolve_bands`); empty: the parameters' default bands.
+    bands: tuple = ()
 
     @classmethod
-    def from_config(cls, cfg) -> "Study":
-        """The study of a pipeline definition (:class:`feedmix.config.Config` or a stage's slice of it)."""
+    def from_config(cls, cfg, with_bands: bool = False) -> "Study":
+        """The study of a pipeline definition (:class:`feedmix.config.Config` or a stage's slice of it).
+
+        ``with_bands`` reads the definition's ``[bands]`` (the stages that sample declare it).
+        """
         st = cfg.study
+        extra = {"bands": cfg.bands, "duration_spread": cfg.duration_spread} if with_bands else {}
         return cls(cfg.params, cfg.wear, cfg.cycle, cfg.designs, st["baseline"], st["improved"], st["model"],
-                   st["contact"], st["method"])
+                   st["contact"], st["method"], background=st["background"], **extra)
+
+    # ------------------------------------------------------------------------------ background
+    def km_per_hour(self, durations=None) -> float:
+        """Distance driven per operating hour of the day [km h^-1] (phase speeds x durations)."""
+        dur = np.array([ph.duration if durations is None else durations[i] for i, ph in enumerate(self.cycle.phases)])
+        rep = np.array([ph.repeats for ph in self.cycle.phases])
+        v = np.array([ph.V for ph in self.cycle.phases])
+        op = float((dur * rep).sum())
+        return float((v * dur * rep).sum()) / 1000.0 / (op / wm.HOUR) if op > 0 else 0.0
+
+    def effective_wear(self, wear: WearParams | None = None, durations=None) -> WearParams:
+        """The wear parameters with the background per operating hour: with background per ``distance``,
+        L_bg = L_bg_km / (km per operating hour) [h] (the wear law of :mod:`feedmix.wear` is per hour)."""
+        w = wear or self.wear
+        if self.background != "distance":
+            return w
+        kmh = self.km_per_hour(durations)
+        if kmh <= 0:
+            raise SimulationError("background wear per distance needs a duty cycle that drives (a phase with V > 0)")
+        return w.replace(L_bg=w.L_bg_km / kmh)
 
     # ----------------------------------------------------------------------------------- basics
     @property
@@ -328,7 +355,7 @@ class Study:
         wear : WearParams, optional
             Wear parameters to use instead of the study's (the calibration re-runs with its k_a).
         """
-        w = wear or self.wear
+        w = self.effective_wear(wear)
         des = self.pair
         days = days if days is not None else self.days()
         day_b, day_i = days[des[0].name], days[des[1].name]
@@ -367,28 +394,35 @@ class Study:
             phases=pd.DataFrame(phase_rows), tyres=pd.DataFrame(tyre_rows), gain=rule["gain"], ratio=rule["ratio"],
             share=rule["share"], k_a_for_claim=k_claim, share_for_claim=s_claim, claim=tuple(self.claim),
             meta={"baseline": des[0].name, "improved": des[1].name, "model": self.model, "contact": self.contact,
-                  "method": self.method, "operating_hours_per_day": op_h,
+                  "method": self.method, "operating_hours_per_day": op_h, "background": self.background,
+                  "km_per_hour": self.km_per_hour(), "L_bg_hours_equivalent": w.L_bg,
                   "operating_days_per_year": self.cycle.operating_days_per_year,
                   "duration_spread": self.duration_spread,
                   "angular_frequency": float(math.sqrt(self.params.C_K / self.params.I2)),
                   "radius_ratio": float(r_i / r_b) if r_b > 0 else float("nan")})
 
     # ------------------------------------------------------------------------ uncertainty study
+    def study_bands(self) -> tuple:
+        """The bands varied (:func:`feedmix.bands.resolve_bands`; the default bands when none were given)."""
+        from .bands import resolve_bands
+
+        return self.bands or resolve_bands(None, self.params, self.wear, self.contact, self.background)[0]
+
     def uncertain_parameters(self) -> list[dict]:
         """The parameters the uncertainty study varies: name, column, default, low, high, distribution, unit.
 
         ``name`` is the definition's key path (``wear.k_a``, ``duration.loading``);
         ``column`` the name of its column in the Monte Carlo samples (``wear_k_a``),
-        which SQL and ``DataFrame.query`` can select.
+        which SQL and ``DataFrame.query`` can select.  The bands come from the
+        definition's ``[bands]`` (:mod:`feedmix.bands`).
         """
         out = []
-        for table, obj, name, dist in (("wear", self.wear, "k_a", "log-uniform"),
-                                       ("wear", self.wear, "L_bg", "uniform"),
-                                       ("mixer", self.params, "f", "uniform"), ("mixer", self.params, "m", "uniform"),
-                                       ("mixer", self.params, "omega", "uniform")):
-            lo, hi = obj.spec(name)["plausible"]
-            out.append({"name": f"{table}.{name}", "column": f"{table}_{name}", "default": getattr(obj, name),
-                        "low": lo, "high": hi, "distribution": dist, "unit": obj.spec(name)["unit"]})
+        objs = {"mixer": self.params, "wear": self.wear}
+        for b in self.study_bands():
+            obj = objs[b.table]
+            out.append({"name": b.key, "column": f"{b.table}_{b.name}", "default": getattr(obj, b.name),
+                        "low": b.low, "high": b.high, "distribution": b.distribution,
+                        "unit": obj.spec(b.name)["unit"]})
         for ph in self.cycle.phases:
             out.append({"name": f"duration.{ph.name}", "column": f"duration_{ph.name}", "default": ph.duration,
                         "low": ph.duration * (1 - self.duration_spread),
@@ -414,11 +448,16 @@ class Study:
         (:meth:`feedmix.dutycycle.DutyCycle.scaled`); a sample without a steady
         state returns NaN and its ``failure``.
         """
-        w = self.wear.replace(**{k[5:]: v for k, v in row.items() if k.startswith("wear_")})
+        durations = [row.get(f"duration_{ph.name}", ph.duration) for ph in self.cycle.phases]
+        w = self.effective_wear(self.wear.replace(**{k[5:]: v for k, v in row.items() if k.startswith("wear_")}),
+                                durations)
         p = self.params
         c = self.cycle.scaled(mass_scale=row.get("mixer_m", p.m) / p.m,
                               omega_scale=row.get("mixer_omega", p.omega) / p.omega, f=row.get("mixer_f"))
-        dur = np.array([row.get(f"duration_{ph.name}", ph.duration) * ph.repeats for ph in self.cycle.phases])
+        # the mixer's other sampled parameters (the tyre law's) act directly; m, omega and f through the phases
+        p = p.replace(**{k[6:]: v for k, v in row.items() if k.startswith("mixer_")
+                         and k not in ("mixer_m", "mixer_omega", "mixer_f")})
+        dur = np.array([d * ph.repeats for d, ph in zip(durations, self.cycle.phases)])
         op_s = float(dur.sum())
         rates = []
         for d in self.pair:
@@ -559,7 +598,7 @@ class Study:
         for name in {design, self.baseline, self.improved} - set(days):
             days[name] = self.day(name)
         rate = float(np.mean(days[design].wear_work)) / self.cycle.operating_seconds_per_day
-        fit = fit_k_a(tread, rate, self.wear)
+        fit = fit_k_a(tread, rate, self.effective_wear())
         refit = self.compare(days, self.wear.replace(k_a=fit.k_a)) if fit.k_a >= 0 else None
         return CalibrationResult(fit, refit, design, {"file": Path(tread.path).name, "example": bool(tread.example)})
 

@@ -61,11 +61,12 @@ class WearParams(ParamSet):
         lo=0.0, lo_open=True, plausible=(2000.0, 3500.0),
         description="tyre life in operating hours without auger excitation (background wear)")
     L_bg_km: float = _param(
-        40000.0, "km",
-        "assumed: a 385/65 R22.5 trailer tyre runs of order 100 000 km on roads (tyre makers' mileage "
-        "figures; no standard gives it); yard and feed-alley driving with tight turns on concrete wears it "
-        "several times faster, so a band of 20 000-80 000 km around its log-midpoint (docs/fleet.md)",
-        lo=0.0, lo_open=True, assumed=True, plausible=(20000.0, 80000.0),
+        13500.0, "km",
+        "assumed: the per-hour background life L_bg = 3000 h expressed per distance at the default working "
+        "day's 4.5 km per operating hour (no standard or measurement gives a trailer tyre's life on a feed "
+        "yard); the band spans the tractor-tyre band (2000-3500 h) at 2.5-11 km/h, log-uniform because its "
+        "ends differ eightfold (docs/fleet.md)",
+        lo=0.0, lo_open=True, assumed=True, plausible=(5000.0, 40000.0),
         description="tyre life in km driven without auger excitation (background wear per distance)")
     tread_depth: float = _param(
         0.016, "m", "assumed: new tread depth of a 385/65 R22.5 trailer tyre, common on mixer wagons (14-18 mm)",

@@ -90,4 +90,7 @@ def test_measured_duty_cycles_and_remaining_lives(twin, result):
         assert m.loc[name, "auger_share"] == pytest.approx(t["auger_share"], rel=0.1)
     ty = result.tyres
     assert len(ty) == 24 and (ty["remaining_hours_p05"] <= ty["remaining_hours"]).all()
-    assert (ty["remaining_hours"] <= ty["remaining_hours_p95"]).all() and (ty["remaining_days"] > 0).all()
+    assert (ty["remaining_hours"] <= ty["remaining_hours_p95"]).all() and (ty["remaining_days"] >= 0).all()
+    # a tyre with no life left is one whose fitted depth has reached the replacement depth (16 mm x 25 %)
+    due = ty["remaining_hours"] == 0
+    assert (ty.loc[due, "depth_fitted_mm"] <= 4.0 + 0.3).all() and (ty.loc[~due, "depth_fitted_mm"] > 4.0).all()

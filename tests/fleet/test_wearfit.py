@@ -9,7 +9,7 @@ from feedmix.fleet.wearfit import MM3, exposures, fit_wear_law
 
 W = wm.WearParams()
 AREA, USABLE = wm.tread_area(W), wm.usable_depth(W)
-K_TRUE, L_TRUE = 1.2e-4, 35000.0  # [mm^3/J], [km]: inside the bands 1e-5..1e-3 and 20 000..80 000 km
+K_TRUE, L_TRUE = 1.2e-4, 15000.0  # [mm^3/J], [km]: inside the bands 1e-5..1e-3 and 5 000..40 000 km
 
 
 def _fleet(n, seed, same_duty=False, months=18, error=0.3e-3):
@@ -34,7 +34,7 @@ def _fleet(n, seed, same_duty=False, months=18, error=0.3e-3):
 
 
 def _fit(exp, c_std=0.0, seed=1):
-    return fit_wear_law(exp, AREA, USABLE, (1e-5, 1e-3), (20000.0, 80000.0), c_std, 2000, seed)
+    return fit_wear_law(exp, AREA, USABLE, (1e-5, 1e-3), (5000.0, 40000.0), c_std, 2000, seed, l_log=True)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])

@@ -66,4 +66,6 @@ def test_each_stage_runs_on_its_declared_slice_only(tmp_path):
 
     res = run("pipelines/default.toml", tmp_path, ["study.monte_carlo_samples=8", "study.timeseries_seconds=2.0"],
               jobs=1, verbosity=-1)
-    assert [s[1] for s in res.stages] == ["ran"] * 6
+    assert {name: what for name, what, _ in res.stages} == {
+        "simulate": "ran", "wear": "ran", "gain": "ran", "ingest": "ran", "fuse": "ran", "fleet_fuse": "skipped",
+        "fleet": "skipped", "report": "ran"}  # the fleet stages on their slices: tests/fleet/test_fleet_pipeline.py

@@ -59,11 +59,14 @@ class MachineInputs:
     hours_per_day: float
 
 
-def prior_samples(k_band, l_band, c_std: float, variants: list, n: int, seed: int) -> pd.DataFrame:
-    """Samples of the wear law from the study bands alone (k_a log-uniform, L_bg uniform, c log-normal)."""
+def prior_samples(k_band, l_band, c_std: float, variants: list, n: int, seed: int, l_log: bool = False
+                  ) -> pd.DataFrame:
+    """Samples of the wear law from the study bands alone (k_a log-uniform, L_bg uniform or log-uniform with
+    ``l_log``, c log-normal)."""
     rng = np.random.default_rng(seed)
     k = np.exp(rng.uniform(math.log(k_band[0]), math.log(k_band[1]), n))
-    L = rng.uniform(l_band[0], l_band[1], n)
+    L = (np.exp(rng.uniform(math.log(l_band[0]), math.log(l_band[1]), n)) if l_log
+         else rng.uniform(l_band[0], l_band[1], n))
     c = np.exp(math.log1p(c_std) * rng.standard_normal(n)) if c_std > 0 else np.ones(n)
     v = pd.array([variants[i] for i in rng.integers(0, len(variants), n)], dtype="string")
     return pd.DataFrame({"k_a": k, "L_bg": L, "c": c, "variant": v})

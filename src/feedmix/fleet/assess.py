@@ -125,7 +125,8 @@ def _rates_from_usage(machine, usage, tread, cycle_default, warnings):
 
 def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame | None = None,
                  usage: pd.DataFrame | None = None, mode: str = "distance", k_band=None, l_band=None,
-                 n_samples: int = 1000, seed: int = 1, drive_speed: float | None = None) -> FleetResult:
+                 n_samples: int = 1000, seed: int = 1, drive_speed: float | None = None,
+                 l_log: bool | None = None) -> FleetResult:
     """Measured duty cycles, the joint fit and the answer for a fleet (module docstring).
 
     Parameters
@@ -146,6 +147,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         Samples of the wear law, and the seed.
     drive_speed : float, optional
         Forward speed while driving [m s^-1]; the mean of the definition's driving phases by default.
+    l_log : bool, optional
+        L_bg's prior log-uniform (True) or uniform; by default log-uniform per distance, uniform per hour.
     """
     w = study.wear
     warnings: list[str] = []
@@ -154,6 +157,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
     k_band = tuple(k_band or w.spec("k_a")["plausible"])
     l_name = "L_bg_km" if mode == "distance" else "L_bg"
     l_band = tuple(l_band or w.spec(l_name)["plausible"])
+    l_log = (mode == "distance") if l_log is None else l_log
     if drive_speed is None:
         drv = [p for p in study.cycle.phases if p.V > 0]
         drive_speed = (sum(p.V * p.duration * p.repeats for p in drv) / sum(p.duration * p.repeats for p in drv)
@@ -210,7 +214,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         m.ratio = {v: m.ratio[v] for v in variants}
     cs = float(np.mean(c_std)) if c_std else 0.0
     cs = cs if math.isfinite(cs) else 0.0
-    prior = ans.prior_samples(k_band, l_band, cs, variants, n_samples, seed)
+    prior = ans.prior_samples(k_band, l_band, cs, variants, n_samples, seed, l_log)
     prior["gain"] = ans.fleet_gain_samples(inputs, prior, base, impr, area, usable, mode)
     fit, tyres, posterior = None, pd.DataFrame(), None
     used = {m.machine for m in inputs}
@@ -219,7 +223,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         if len(rd):
             exp = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
                             {m.machine: m.km_per_hour for m in inputs}, mode)
-            fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed)
+            fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed, l_log=l_log)
             warnings += fit.warnings
             posterior = fit.samples.copy()
             posterior["gain"] = ans.fleet_gain_samples(inputs, posterior, base, impr, area, usable, mode)
@@ -229,7 +233,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                                     on=["machine", "design"])
     variant = fit.summary["preferred_variant"] if fit else variants[0]
     ks = fit.grid["k_a"] if fit else np.exp(np.linspace(math.log(k_band[0]), math.log(k_band[1]), 61))
-    ls = fit.grid["L_bg"] if fit else np.linspace(*l_band, 61)
+    ls = fit.grid["L_bg"] if fit else (np.exp(np.linspace(math.log(l_band[0]), math.log(l_band[1]), 61))
+                                      if l_log else np.linspace(*l_band, 61))
     g = ans.gain_map(inputs, base, impr, ks, ls, variant, area, usable, mode)
     kk, ll = np.meshgrid(ks, ls, indexing="ij")
     gmap = pd.DataFrame({"k_a": kk.ravel(), "L_bg": ll.ravel(), "gain": g.ravel(),

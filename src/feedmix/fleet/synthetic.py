@@ -55,7 +55,7 @@ class FleetTwin:
 
 
 def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float = 1.2e-4,
-               L_bg_km: float = 35000.0, log_seconds: float = 90.0, rate: float = 50.0,
+               L_bg_km: float = 15000.0, log_seconds: float = 90.0, rate: float = 50.0,
                depth_error: float = 0.3e-3, sensor_height: float = 0.5, start=dt.date(2025, 1, 31),
                wear: wm.WearParams | None = None, params: MixerParams | None = None) -> FleetTwin:
     """Make the twin (module docstring).

@@ -24,7 +24,7 @@ the reading error (Jeffreys prior) are integrated out analytically, leaving
 
 RSS the residual sum of squares with the intercepts at their least-squares
 values, N readings, J tyres; priors from the definition's study bands
-(k_a log-uniform, L_bg uniform, c log-normal).  Every model variant ``v`` the
+(k_a log-uniform, L_bg uniform or log-uniform, c log-normal).  Every model variant ``v`` the
 fusion tried gives its own slip energies; the variants are averaged with
 weights proportional to their marginal likelihoods (Bayesian model
 averaging, Hoeting et al., Statistical Science 14 (1999) 382), so tread
@@ -132,7 +132,7 @@ def _log_uniform_axis(lo, hi, n):
 
 
 def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_band: tuple, c_std: float,
-                 n_samples: int = 1000, seed: int = 1, grid: tuple = GRID) -> WearFit:
+                 n_samples: int = 1000, seed: int = 1, grid: tuple = GRID, l_log: bool = False) -> WearFit:
     """Posterior of k_a, L_bg and the parameter factor c given the tread readings (module docstring).
 
     Parameters
@@ -145,7 +145,7 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
     k_band : (float, float)
         Prior band of k_a [mm^3 J^-1] (log-uniform).
     l_band : (float, float)
-        Prior band of L_bg [km, or h in hours mode] (uniform).
+        Prior band of L_bg [km, or h in hours mode] (uniform, or log-uniform with ``l_log``).
     c_std : float
         Relative standard deviation of the slip energies from the filter's fixed parameters [-] (log-normal).
     n_samples, seed : int
@@ -158,7 +158,7 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
         raise ValueError(f"{n} readings of {n_tyres} tyres leave {dof} degrees of freedom; at least 3 are needed")
     nk, nl, nc = grid
     ks = _log_uniform_axis(*k_band, nk)
-    ls = np.linspace(*l_band, nl)
+    ls = _log_uniform_axis(*l_band, nl) if l_log else np.linspace(*l_band, nl)
     sig = math.log1p(c_std) if c_std > 0 else 0.0
     if sig > 0:
         z = np.linspace(-2.5, 2.5, nc)
@@ -202,9 +202,13 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
     ki, rest = np.divmod(rest, nl * len(cs))
     li, ci = np.divmod(rest, len(cs))
     dlog = (math.log(k_band[1]) - math.log(k_band[0])) / (nk - 1)
-    dl = (l_band[1] - l_band[0]) / (nl - 1)
     k = np.clip(np.exp(np.log(ks[ki]) + rng.uniform(-0.5, 0.5, n_samples) * dlog), *k_band)
-    L = np.clip(ls[li] + rng.uniform(-0.5, 0.5, n_samples) * dl, *l_band)
+    if l_log:
+        dl = (math.log(l_band[1]) - math.log(l_band[0])) / (nl - 1)
+        L = np.clip(np.exp(np.log(ls[li]) + rng.uniform(-0.5, 0.5, n_samples) * dl), *l_band)
+    else:
+        dl = (l_band[1] - l_band[0]) / (nl - 1)
+        L = np.clip(ls[li] + rng.uniform(-0.5, 0.5, n_samples) * dl, *l_band)
     samples = pd.DataFrame({"k_a": k, "L_bg": L, "c": cs[ci], "variant": pd.array([variants[i] for i in vi],
                                                                                    dtype="string")})
     # ------------------------------------------------------------------------------------ marginals

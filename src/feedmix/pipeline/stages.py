@@ -79,7 +79,7 @@ class _GuardedObject:
 _ATTRS = {"params": ("mixer", False), "wear": ("wear", False), "cycle": ("duty_cycle", False),
           "designs": ("designs", False), "study": ("study", True), "calibration": ("calibration", True),
           "sensors": ("sensors", True), "fusion": ("fusion", True), "fusion_settings": ("fusion", False),
-          "fleet": ("fleet", True)}
+          "fleet": ("fleet", True), "bands": ("bands", False), "duration_spread": ("bands", False)}
 
 
 class ConfigSlice:
@@ -189,10 +189,10 @@ class Stage:
         return [e.name for e in entries_of(self.name)]
 
 
-def _study(cfg):
+def _study(cfg, with_bands: bool = False):
     from ..study import Study
 
-    return Study.from_config(cfg)
+    return Study.from_config(cfg, with_bands)
 
 
 # ------------------------------------------------------------------------------------------ simulate
@@ -254,7 +254,7 @@ def wear_node(cfg, inputs, ctx: Context) -> dict:
 
 def gain_node(cfg, inputs, ctx: Context) -> dict:
     """Monte Carlo of the gain and the one-at-a-time sensitivity."""
-    study = _study(cfg)
+    study = _study(cfg, with_bands=True)
     mc = study.monte_carlo(cfg.study["monte_carlo_samples"], cfg.study["seed"], ctx.jobs, ctx.executor.map,
                            ctx.progress)
     sens = study.sensitivity()
@@ -432,8 +432,14 @@ def fleet_node(cfg, inputs, ctx: Context) -> dict:
 
     machines, tread, usage = _fleet_tables(cfg)
     fl = cfg.fleet
-    res = assess_fleet(_study(cfg), machines, inputs["fleet_fusion"], tread, usage, fl["background"],
-                       n_samples=fl["samples"], seed=cfg.study["seed"], drive_speed=fl["drive_speed"])
+    study = _study(cfg, with_bands=True)
+    bands = {b.key: b for b in study.study_bands()}
+    mode = cfg.study["background"]
+    kb, lb = bands.get("wear.k_a"), bands.get("wear.L_bg_km" if mode == "distance" else "wear.L_bg")
+    res = assess_fleet(study, machines, inputs["fleet_fusion"], tread, usage, mode,
+                       k_band=(kb.low, kb.high) if kb else None, l_band=(lb.low, lb.high) if lb else None,
+                       n_samples=fl["samples"], seed=cfg.study["seed"], drive_speed=fl["drive_speed"],
+                       l_log=(lb.distribution == "log-uniform") if lb else None)
     for w in res.summary["warnings"]:
         ctx.warn(f"fleet: {w}")
     kinds: dict = {}
@@ -478,7 +484,7 @@ def _has_logs(cfg, logs) -> bool:
     return bool(all_logs(cfg, logs))
 
 
-_PAIR = ("study.baseline", "study.improved", "study.model", "study.contact", "study.method")
+_PAIR = ("study.baseline", "study.improved", "study.model", "study.contact", "study.method", "study.background")
 
 #: What the report reads: every dataset and summary of the earlier stages.
 REPORT_READS = ("timeseries", "windows", "slip", "reproduction", "simulate_summary", "wear", "tyres", "wear_summary",
@@ -497,7 +503,8 @@ STAGES: tuple[Stage, ...] = (
           ("mixer", "designs", "duty_cycle", "wear", "calibration") + _PAIR, wear_node, reads=("slip",),
           files=lambda cfg, logs: [cfg.resolve(cfg.calibration["tread_csv"])] if cfg.calibration["tread_csv"] else []),
     Stage("gain", "Monte Carlo of the gain and its sensitivity",
-          ("mixer", "designs", "duty_cycle", "wear", "study.monte_carlo_samples", "study.seed") + _PAIR, gain_node),
+          ("mixer", "designs", "duty_cycle", "wear", "bands", "study.monte_carlo_samples", "study.seed") + _PAIR,
+          gain_node),
     Stage("ingest", "field logs into the normalised schema",
           ("sensors.logs", "sensors.format", "sensors.mapping", "sensors.axis", "sensors.rate", "sensors.platform"),
           ingest_node,
@@ -512,7 +519,7 @@ STAGES: tuple[Stage, ...] = (
           files=lambda cfg, logs: _fleet_files(cfg, logs, ("machines",)) if _has_fleet(cfg, logs) else [],
           enabled=_has_fleet, skipped="no [fleet]"),
     Stage("fleet", "measured duty cycles, joint wear-law fit, lives and gain of the fleet",
-          ("mixer", "designs", "duty_cycle", "wear", "fleet") + _PAIR + ("study.seed",), fleet_node,
+          ("mixer", "designs", "duty_cycle", "wear", "bands", "fleet") + _PAIR + ("study.seed",), fleet_node,
           reads=("fleet_fusion",),
           files=lambda cfg, logs: _fleet_files(cfg, logs) if _has_fleet(cfg, logs) else [],
           enabled=_has_fleet, skipped="no [fleet]"),
@@ -533,6 +540,8 @@ def effective_config(cfg: Config) -> dict:
         "calibration": cfg.calibration, "sensors": cfg.sensors,
         "fusion": {**dataclasses.asdict(cfg.fusion_settings), "calibrate": cfg.fusion["calibrate"]},
         "fleet": cfg.fleet,
+        "bands": {**{b.key: [b.low, b.high, b.distribution] for b in cfg.bands},
+                  "duty_cycle.duration_spread": cfg.duration_spread},
         "duty_cycle": cfg.raw.get("duty_cycle", {}),
         "designs": cfg.raw.get("designs", {}),
         "report": cfg.raw.get("report", {}),
