@@ -125,7 +125,8 @@ def _rates_from_usage(machine, usage, tread, cycle_default, warnings):
 
 def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame | None = None,
                  usage: pd.DataFrame | None = None, mode: str = "distance", k_band=None, l_band=None,
-                 n_samples: int = 1000, seed: int = 1, drive_speed: float | None = None) -> FleetResult:
+                 n_samples: int = 1000, seed: int = 1, drive_speed: float | None = None,
+                 l_log: bool | None = None) -> FleetResult:
     """Measured duty cycles, the joint fit and the answer for a fleet (module docstring).
 
     Parameters
@@ -146,12 +147,17 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         Samples of the wear law, and the seed.
     drive_speed : float, optional
         Forward speed while driving [m s^-1]; the mean of the definition's driving phases by default.
+    l_log : bool, optional
+        L_bg's prior log-uniform (True) or uniform; by default log-uniform per distance, uniform per hour.
     """
     w = study.wear
     warnings: list[str] = []
+    fusion_warnings: list[str] = []
+    notes: list[str] = []
     k_band = tuple(k_band or w.spec("k_a")["plausible"])
     l_name = "L_bg_km" if mode == "distance" else "L_bg"
     l_band = tuple(l_band or w.spec(l_name)["plausible"])
+    l_log = (mode == "distance") if l_log is None else l_log
     if drive_speed is None:
         drv = [p for p in study.cycle.phases if p.V > 0]
         drive_speed = (sum(p.V * p.duration * p.repeats for p in drv) / sum(p.duration * p.repeats for p in drv)
@@ -169,7 +175,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                             "readings are left out")
             continue
         mc = measured_cycle(name, design, logs)
-        warnings += [f"machine {name}: {x}" for x in mc.warnings]
+        fusion_warnings += [f"machine {name}: {x}" for x in mc.warnings]
         for log, s in logs.items():
             for seg in s.get("segments", []):
                 seg_rows.append({"machine": name, "log": log, "start_s": seg["start_s"], "end_s": seg["end_s"],
@@ -182,8 +188,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
             warnings.append(f"machine {name}: its logs hold no auger-on time; left out")
             continue
         day = measured_day(mc, study.params.f, study.params.m, drive_speed)
-        ratios, notes = study.slip_ratios(day, design, [base, impr], list(mc.slip_per_auger_hour))
-        warnings += [f"machine {name}: {n}" for n in notes]
+        ratios, ratio_notes = study.slip_ratios(day, design, [base, impr], list(mc.slip_per_auger_hour))
+        notes += [f"machine {name}: {n}" for n in ratio_notes]
         slip = {v: mc.slip_per_auger_hour[v] for v in ratios}
         share, kmh, per_day, src = _rates_from_usage(name, usage, tread, study.cycle, warnings)
         if not math.isfinite(share):
@@ -208,7 +214,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         m.ratio = {v: m.ratio[v] for v in variants}
     cs = float(np.mean(c_std)) if c_std else 0.0
     cs = cs if math.isfinite(cs) else 0.0
-    prior = ans.prior_samples(k_band, l_band, cs, variants, n_samples, seed)
+    prior = ans.prior_samples(k_band, l_band, cs, variants, n_samples, seed, l_log)
     prior["gain"] = ans.fleet_gain_samples(inputs, prior, base, impr, area, usable, mode)
     fit, tyres, posterior = None, pd.DataFrame(), None
     used = {m.machine for m in inputs}
@@ -217,7 +223,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         if len(rd):
             exp = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
                             {m.machine: m.km_per_hour for m in inputs}, mode)
-            fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed)
+            fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed, l_log=l_log)
             warnings += fit.warnings
             posterior = fit.samples.copy()
             posterior["gain"] = ans.fleet_gain_samples(inputs, posterior, base, impr, area, usable, mode)
@@ -227,7 +233,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                                     on=["machine", "design"])
     variant = fit.summary["preferred_variant"] if fit else variants[0]
     ks = fit.grid["k_a"] if fit else np.exp(np.linspace(math.log(k_band[0]), math.log(k_band[1]), 61))
-    ls = fit.grid["L_bg"] if fit else np.linspace(*l_band, 61)
+    ls = fit.grid["L_bg"] if fit else (np.exp(np.linspace(math.log(l_band[0]), math.log(l_band[1]), 61))
+                                      if l_log else np.linspace(*l_band, 61))
     g = ans.gain_map(inputs, base, impr, ks, ls, variant, area, usable, mode)
     kk, ll = np.meshgrid(ks, ls, indexing="ij")
     gmap = pd.DataFrame({"k_a": kk.ravel(), "L_bg": ll.ravel(), "gain": g.ravel(),
@@ -242,6 +249,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                "variants": variants, "gain_map_variant": variant, "parameter_rel_std": cs,
                "baseline": base, "improved": impr, "drive_speed": drive_speed, "rungs": rungs,
                "fit": fit.summary if fit else None, "warnings": warnings,
+               "fusion_warnings": fusion_warnings, "notes": notes,
                "example": bool(machines.attrs.get("example") or (tread is not None and tread.attrs.get("example")))}
     seg = pd.DataFrame(seg_rows)
     return FleetResult(mtab, tyres, posterior if posterior is not None else prior.iloc[:0], prior, seg, gmap,
