@@ -4,8 +4,10 @@ The reference (tests/data/reference/default, made by make_reference.py there) wa
 by the default pipeline before the study object and the run-folder catalog replaced the
 stage bodies.  It is run from a frozen copy of that definition
 (tests/data/reference/default/definition.toml: pipelines/default.toml as it was, the paper's
-sine law, with its relative paths pointing to the same data), so the test follows the code,
-not the default definition, which moves on (its contact law, its tables).  Every summary
+sine law, with its relative paths pointing to the same data, and, marked "[frozen copy]", the
+two settings whose defaults moved since: the background wear per operating hour and the
+uncertainty study's parameters), so the test follows the code, not the default definition,
+which moves on (its contact law, its tables).  Every summary
 value and table cell must agree to 1e-9 relative: the same computation in another order may
 differ in the last bits, nothing more.  The fused log is
 compared to 1 %: the fusion is being reworked for non-stationary working days, and its
@@ -62,7 +64,7 @@ def test_frozen_definition_is_the_papers_study():
     import tomllib
 
     d = tomllib.loads((REF / "definition.toml").read_text())
-    assert d["study"]["contact"] == "sine" and d["study"]["model"] == "paper"
+    assert d["study"]["contact"] == "sine" and d["study"]["model"] == "paper" and d["study"]["background"] == "hours"
     assert (REF / d["calibration"]["tread_csv"]).is_file()
     assert all((REF / p).is_file() for p in d["sensors"]["logs"])
 
