@@ -82,3 +82,37 @@ def test_example_series_record_the_mass_they_were_computed_at(study):
     assert w.loc[("baseline", "mixing"), "mass"] == pytest.approx(4000.0)
     assert ("baseline", "return") not in w.index  # auger off: no window
     assert ex.settings["paper_rate"] >= 100.0
+
+
+@pytest.mark.parametrize("background", ["hours", "distance"])
+def test_sample_at_defaults_equals_compare_with_exponent_and_background(background):
+    """n = 1.5 with p_ref from the data, background per hour or per km: the Monte Carlo's rule is the comparison's."""
+    s = Study(MixerParams(), WearParams(exponent=1.5), load_cycle("pipelines/default.toml"), background=background)
+    row = {x["column"]: x["default"] for x in s.uncertain_parameters()}
+    assert s.evaluate(row)["gain"] == pytest.approx(s.compare().gain, rel=1e-9)  # 1e-9: the same sums reordered
+
+
+def test_gain_does_not_hang_on_a_normalisation():
+    """p_ref from the data equals p_ref set to the baseline's mean slip power; an arbitrary p_ref moves G."""
+    cycle = load_cycle("pipelines/default.toml")
+    data = Study(MixerParams(), WearParams(exponent=1.5), cycle)
+    days = data.days()
+    p_bar = float(np.mean(days["baseline"].slip_energy)) / cycle.operating_seconds_per_day
+    fixed = Study(MixerParams(), WearParams(exponent=1.5, p_ref=p_bar), cycle)
+    assert data.compare(days).gain == pytest.approx(fixed.compare().gain, rel=1e-9)
+    # an arbitrary normalisation would move the gain by more than a percentage point
+    other = Study(MixerParams(), WearParams(exponent=1.5, p_ref=300.0), cycle).compare().gain
+    assert abs(other - data.compare(days).gain) > 0.01
+
+
+def test_background_per_distance_follows_the_driving():
+    """Per km, a day that drives twice as far has twice the background wear per hour; per hour it does not move."""
+    cycle = load_cycle("pipelines/default.toml")
+    fast = type(cycle)(tuple(type(ph)(ph.name, ph.duration, ph.omega, ph.mass_start, ph.mass_end, 2 * ph.V, ph.f,
+                                      ph.repeats, ph.source) for ph in cycle.phases), cycle.operating_days_per_year,
+                       cycle.hopper_includes_mixture)
+    a = Study(MixerParams(), WearParams(), cycle, background="distance")
+    b = Study(MixerParams(), WearParams(), fast, background="distance")
+    assert b.km_per_hour() == pytest.approx(2 * a.km_per_hour())
+    assert b.effective_wear().L_bg == pytest.approx(a.effective_wear().L_bg / 2)
+    assert Study(MixerParams(), WearParams(), fast).effective_wear().L_bg == WearParams().L_bg

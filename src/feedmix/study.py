@@ -331,13 +331,29 @@ class Study:
         return get_design(self.baseline, self.designs), get_design(self.improved, self.designs)
 
     def day(self, design: str, progress: Callable | None = None) -> DayResult:
-        """Slip energy of one design over the day (:func:`feedmix.dutycycle.day_slip_energy`)."""
+        """Slip energy of one design over the day (:func:`feedmix.dutycycle.day_slip_energy`).
+
+        With ``wear.p_ref = 0`` (from the data) its wear work is normalised by 1 W; :meth:`days`
+        rescales both designs to the baseline's mean slip power.
+        """
         return day_slip_energy(self.params, get_design(design, self.designs), self.cycle, self.model, self.contact,
-                               self.method, self.wear.exponent, self.wear.p_ref, progress=progress)
+                               self.method, self.wear.exponent, self.wear.p_ref or 1.0, progress=progress)
 
     def days(self, progress: Callable | None = None) -> dict[str, DayResult]:
-        """:meth:`day` of the baseline and the improved design, by name."""
-        return {name: self.day(name, progress) for name in (self.baseline, self.improved)}
+        """:meth:`day` of the baseline and the improved design, by name.
+
+        With ``wear.p_ref = 0`` and n != 1 the wear work p_ref (P / p_ref)^n of both designs is taken
+        at p_ref = the baseline's mean slip power per tyre over the operating time (wear work at
+        1 W times p_ref^(1 - n)).
+        """
+        out = {name: self.day(name, progress) for name in (self.baseline, self.improved)}
+        n = self.wear.exponent
+        if self.wear.p_ref == 0 and n != 1:
+            p_ref = float(np.mean(out[self.baseline].slip_energy)) / self.cycle.operating_seconds_per_day
+            for day in out.values():
+                day.table[["wear_work_1", "wear_work_3"]] *= p_ref ** (1 - n)
+                day.meta["p_ref"] = p_ref
+        return out
 
     @property
     def paper_contact(self) -> str:
@@ -462,10 +478,15 @@ class Study:
         rates = []
         for d in self.pair:
             try:
-                powers = phase_mean_power(p, d, c, self.model, self.contact, w.exponent, w.p_ref)
+                powers = phase_mean_power(p, d, c, self.model, self.contact, w.exponent, w.p_ref or 1.0)
+                if w.p_ref == 0 and w.exponent != 1 and d is self.pair[0]:  # p_ref from the data (:meth:`days`)
+                    slip = phase_mean_power(p, d, c, self.model, self.contact, 1.0, 1.0)
+                    scale = (float(np.mean((dur[:, None] * slip).sum(axis=0))) / op_s) ** (1 - w.exponent)
             except SimulationError as exc:  # e.g. the sine law driven past its monotonic range near resonance
                 return _failed(str(exc))
             rates.append((dur[:, None] * powers).sum(axis=0) / op_s)
+        if w.p_ref == 0 and w.exponent != 1:
+            rates = [r * scale for r in rates]
         rule = _gain_rule(*rates, w)
         return {k: rule[k] for k in ("gain", "life_baseline", "life_improved", "share", "ratio")} | {"failure": None}
 

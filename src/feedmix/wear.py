@@ -85,8 +85,10 @@ class WearParams(ParamSet):
         1.0, "1", "energy (Archard-type) wear: n = 1; other values only for the sensitivity study (assumed band)",
         lo=0.1, hi=3.0, plausible=(0.8, 1.5), description="wear-law exponent n, rate proportional to P^n")
     p_ref: float = _param(
-        1000.0, "W", "assumed normalisation of the power law (no effect when n = 1)", lo=0.0, lo_open=True,
-        assumed=True, description="reference slip power of the wear law")
+        0.0, "W", "0 = from the data: the baseline design's mean slip power per tyre on the studied day, so that "
+        "k_a keeps its meaning at the baseline's power and the gain does not hang on a normalisation (no effect "
+        "when n = 1); a power > 0 fixes it", lo=0.0,
+        description="reference slip power of the wear law (0: the baseline's mean slip power)")
 
 
 def tread_area(w: WearParams) -> float:
