@@ -67,6 +67,9 @@ class Calibration:
         Change of the fitted k_a per hour of background life [mm^3 J^-1 h^-1].
     n : int
         Number of measurements.
+    L_bg_hours : float
+        The background life the fit held fixed [h] (with background per distance: L_bg_km over the
+        day's km per operating hour).
     """
 
     k_a: float
@@ -77,6 +80,7 @@ class Calibration:
     residual_std: float
     dk_a_dL_bg: float
     n: int
+    L_bg_hours: float = math.nan
 
     def to_dict(self) -> dict:
         return dict(vars(self))
@@ -117,4 +121,4 @@ def fit_k_a(data: TreadData, wear_work_rate: float, w: wm.WearParams) -> Calibra
     dk_dl = wm.usable_depth(w) / w.L_bg**2 / per_k
     return Calibration(k_a=(slope - bg) / per_k, k_a_std=slope_std / per_k, slope=slope, slope_std=slope_std,
                        intercepts={t: float(coef[i]) for i, t in enumerate(names)},
-                       residual_std=math.sqrt(sigma2), dk_a_dL_bg=dk_dl, n=n)
+                       residual_std=math.sqrt(sigma2), dk_a_dL_bg=dk_dl, n=n, L_bg_hours=w.L_bg)

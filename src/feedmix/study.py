@@ -678,18 +678,20 @@ class Study:
 
     # ------------------------------------------------------------------------------ assumptions
     def assumptions(self) -> dict:
-        """Every parameter behind the gain: value, default, unit, meaning, source, assumed, study band.
+        """Every parameter behind the gain: value, default, unit, meaning, source, assumed, study band
+        (the band the Monte Carlo varies, None for a parameter it holds fixed).
 
         Returns ``{"mixer": [...], "wear": [...]}``, one dict per parameter.
         """
         out = {}
+        varied = {b.key: [b.low, b.high] for b in self.study_bands()}
         for table, obj in (("mixer", self.params), ("wear", self.wear)):
             rows = []
             for d in obj.describe():
+                # the study band is the band the Monte Carlo varies (feedmix.bands), nothing else
                 rows.append({"name": d["name"], "value": getattr(obj, d["name"]), "default": d["default"],
                              "unit": d["unit"], "description": d.get("description", ""), "source": d["source"],
-                             "assumed": bool(d["assumed"]), "band": list(d["plausible"]) if d.get("plausible")
-                             else None})
+                             "assumed": bool(d["assumed"]), "band": varied.get(f"{table}.{d['name']}")})
             out[table] = rows
         return out
 

@@ -239,7 +239,7 @@ def wear_node(cfg, inputs, ctx: Context) -> dict:
     from ..iotools import read_tread_csv
     from ..study import wear_summary
 
-    study = _study(cfg)
+    study = _study(cfg, with_bands=True)  # the assumptions table shows the bands the Monte Carlo varies
     days = days_from_slip(inputs["slip"], study.method)
     cmp_ = study.compare(days)
     cal = None
@@ -500,7 +500,7 @@ STAGES: tuple[Stage, ...] = (
           ("mixer", "designs", "duty_cycle", "wear.exponent", "wear.p_ref", "study.timeseries_seconds",
            "study.timeseries_rate") + _PAIR, simulate_node),
     Stage("wear", "tread wear, tyre life, gain, claim check, calibration",
-          ("mixer", "designs", "duty_cycle", "wear", "calibration") + _PAIR, wear_node, reads=("slip",),
+          ("mixer", "designs", "duty_cycle", "wear", "bands", "calibration") + _PAIR, wear_node, reads=("slip",),
           files=lambda cfg, logs: [cfg.resolve(cfg.calibration["tread_csv"])] if cfg.calibration["tread_csv"] else []),
     Stage("gain", "Monte Carlo of the gain and its sensitivity",
           ("mixer", "designs", "duty_cycle", "wear", "bands", "study.monte_carlo_samples", "study.seed") + _PAIR,

@@ -220,7 +220,7 @@ def headline_section(run: Run, fig: _Figures) -> Section:
                      f"k_a fitted to {cal['n']} tread-depth measurements"
                      + (f" ({src['file']})" if src.get("file") else "") + f": {num(cal['k_a'])} ± "
                      f"{num(cal['k_a_std'], 2)} mm³/J (1σ), with the background life held at "
-                     f"{num(ws['params']['wear']['L_bg'])} h (dk_a/dL_bg = {num(cal['dk_a_dL_bg'], 2)} mm³/J "
+                     f"{num(cal.get('L_bg_hours', ws['params']['wear']['L_bg']))} h (dk_a/dL_bg = {num(cal['dk_a_dL_bg'], 2)} mm³/J "
                      f"per h).{example}"))
     else:
         rows.append(("Gain with the calibrated k_a", "not calibrated", "the run's definition names no tread-depth CSV"))
@@ -274,9 +274,9 @@ def assumptions_section(run: Run) -> Section:
     cols = ["parameter", "value", "unit", "meaning", "source", "assumed", "study band"]
     blocks = [
         Para("Every number behind the gain, with its source. Values marked 'assumed' are not in the paper or a "
-             "cited measurement; 'study band' is the plausible range of the parameter (see the uncertainty "
-             "section for which of them the Monte Carlo varies). '(set)' marks a value the run's definition "
-             "changed from the default."),
+             "cited measurement; 'study band' is the range the Monte Carlo and the sensitivity study vary "
+             "the parameter over (the definition's [bands]; empty: held fixed). '(set)' marks a value the run's "
+             "definition changed from the default."),
         Table(cols, _param_rows(ws["assumptions"]["mixer"]), "Mixer (the paper's model)", {1, 6}, small=True),
         Table(cols, _param_rows(ws["assumptions"]["wear"]), "Tyre and wear law", {1, 6}, small=True),
     ]
