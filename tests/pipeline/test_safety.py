@@ -151,7 +151,7 @@ def test_killed_run_leaves_no_process_and_next_run_completes(two_log_project, tm
     lock = intact(out)
     assert lock.get("gain")["params"]["study.monte_carlo_samples"] == (240 if sets else 16)
     assert lock.get(stage)["finished"] != before  # the killed stage ran again, to the end (first run: > 5 s ago)
-    assert set(lock.stages) == set(STAGE_NAMES)
+    assert set(lock.stages) == {"simulate", "wear", "gain", "contact", "ingest", "fuse", "report"}  # no [fleet]
 
 
 @pytest.mark.skipif(not LINUX, reason="reads /proc/self/fd")
@@ -647,7 +647,7 @@ def test_run_folder_definition_reproduces_the_run(project, tmp_path, monkeypatch
     out2 = tmp_path / "run2"
     run(out1 / "config.toml", out2, jobs=1, verbosity=-1)  # nothing but the run folder's definition
     a, b = LockFile(out1), LockFile(out2)
-    assert set(a.stages) == set(b.stages) == set(STAGE_NAMES)
+    assert set(a.stages) == set(b.stages) == {"simulate", "wear", "gain", "contact", "ingest", "fuse", "report"}
     paths = {f"{table}.{key}" for table, key in PATH_KEYS}  # spelled from another folder: compared by content
     for name in a.stages:
         pa, pb = ({k: v for k, v in r.get(name)["params"].items() if k not in paths} for r in (a, b))
