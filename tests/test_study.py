@@ -72,7 +72,8 @@ def test_sensitivity_tornado_sorted_with_k_a_dominant(study):
     assert list(t["swing"]) == sorted(t["swing"], reverse=True)
     assert sens.largest()["parameter"] == t.iloc[0]["parameter"] == "wear.k_a"
     assert (t["gain_low"] < t["gain_high"]).sum() >= 1
-    assert len(t) == 5 + 5  # five parameters plus five phase durations
+    # every parameter with a study band (nine by default with the sine law) plus the five phase durations
+    assert len(t) == len(study.study_bands()) + 5 == 9 + 5
 
 
 def test_example_series_record_the_mass_they_were_computed_at(study):

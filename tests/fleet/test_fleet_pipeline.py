@@ -88,3 +88,21 @@ def test_bad_definition_refused(project, tmp_path, sets, words):
     code, msg = cli("pipeline", "run", "--config", project / "pipelines" / "fleet-example.toml", "--out",
                     tmp_path / "run", *sets)
     assert code == 2 and words in msg, msg
+
+
+def test_fleet_on_dask_equals_local(project, tmp_path):
+    """The per-machine fusion runs on Dask workers; the fleet's answer does not depend on the executor."""
+    pytest.importorskip("dask.distributed")
+    import pandas as pd
+    from dask.distributed import LocalCluster
+
+    from feedmix.pipeline import run
+
+    definition = project / "pipelines" / "fleet-example.toml"
+    sets = [s for s in SMALL if s != "-S"]
+    run(definition, tmp_path / "local", sets, jobs=1, verbosity=-1)
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        run(definition, tmp_path / "dask", sets, verbosity=-1, executor="dask", scheduler=cluster.scheduler_address)
+    for name in ("fleet_machines", "fleet_tyres", "fleet_posterior"):
+        a, b = (pd.read_parquet(tmp_path / w / "datasets" / name) for w in ("local", "dask"))
+        pd.testing.assert_frame_equal(a, b, obj=name)

@@ -24,7 +24,10 @@ def quick(project, out, *sets, **kw):
 
 
 def states(result):
-    return {name: what for name, what, _ in result.stages}
+    """What each stage did; the fleet stages (no [fleet] in the default) must have been skipped, and are left out."""
+    out = {name: what for name, what, _ in result.stages}
+    assert out.pop("fleet_fuse") == "skipped" and out.pop("fleet") == "skipped"
+    return out
 
 
 @pytest.fixture
@@ -85,8 +88,9 @@ def test_status_command_says_why(done):
     res = CliRunner().invoke(main, ["pipeline", "status", "--config", cfg, "--out", str(out),
                                     *sum((["-S", s] for s in SMALL), []), "-S", "study.seed=5"])
     assert res.exit_code == 1, res.output  # something is out of date (as `make -q`, `dvc status`)
-    assert "simulate  up to date" in res.output
-    assert "gain      out of date: parameter study.seed 1 -> 5" in res.output
+    assert "simulate   up to date" in res.output
+    assert "gain       out of date: parameter study.seed 1 -> 5" in res.output
+    assert "fleet_fuse skipped: no [fleet]" in res.output
 
 
 def test_lock_records_hashes_of_outputs(done):

@@ -118,9 +118,11 @@ def test_killed_run_leaves_no_process_and_next_run_completes(two_log_project, tm
     extra = ["--from", stage, "-v", *sets]
     proc = subprocess.Popen(kill_cmd(project, out, *extra), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)  # its own process group: pgid = its pid
-    index = ["simulate", "wear", "gain", "ingest", "fuse", "report"].index(stage) + 1
+    from feedmix.pipeline.stages import STAGE_NAMES
+
+    index = STAGE_NAMES.index(stage) + 1
     for line in proc.stderr:  # the attack: wait until the stage runs and its workers are up, then kill
-        head = f"[{index}/6] {stage} ... "
+        head = f"[{index}/{len(STAGE_NAMES)}] {stage} ... "
         if line.startswith(head) and not line[len(head):].startswith(("up to date", "done", "skipped")):
             break  # the line a stage prints when it starts
     else:
@@ -606,12 +608,14 @@ def test_cache_does_not_depend_on_the_working_folder_or_the_project_location(don
     monkeypatch.chdir(elsewhere)  # the attack: the same definition run from another folder
     code, lines = cli("pipeline", "status", "--config", project / "pipelines" / "default.toml", "--out", out,
                       *sum((["-S", s] for s in SMALL), []))
-    assert code == 0 and all("up to date" in line for line in lines[1:]), lines
+    assert code == 0 and all("up to date" in line or "skipped: no [fleet]" in line for line in lines[1:]), lines
+    assert sum("up to date" in line for line in lines) == 6, lines
     moved = tmp_path_factory.mktemp("moved") / "project"
     shutil.move(project, moved)  # and the whole project moved
     code, lines = cli("pipeline", "status", "--config", moved / "pipelines" / "default.toml", "--out",
                       moved / "run", *sum((["-S", s] for s in SMALL), []))
-    assert code == 0 and all("up to date" in line for line in lines[1:]), lines
+    assert code == 0 and all("up to date" in line or "skipped: no [fleet]" in line for line in lines[1:]), lines
+    assert sum("up to date" in line for line in lines) == 6, lines
 
 
 def test_status_exit_code_and_missing_sensors(done):
@@ -620,7 +624,7 @@ def test_status_exit_code_and_missing_sensors(done):
             *sum((["-S", s] for s in SMALL), [])]
     assert cli(*base)[0] == 0
     code, lines = cli(*base, "-S", "study.seed=5")
-    assert code == 1 and "  gain      out of date: parameter study.seed 1 -> 5" in lines
+    assert code == 1 and "  gain       out of date: parameter study.seed 1 -> 5" in lines
     for command in ("status", "run"):
         args = [command if a == "status" else a for a in base]
         code, lines = cli(*args, "--sensors", project / "missing.csv")
@@ -631,13 +635,14 @@ def test_run_folder_definition_reproduces_the_run(project, tmp_path, monkeypatch
     """config.toml was a copy of the variant: base not merged, its relative paths broken from the run folder."""
     sub = project / "pipelines" / "variants"
     sub.mkdir()
-    (sub / "v.toml").write_text('[pipeline]\nbase = "../default.toml"\n[wear]\nk_a = 2e-4\n')
+    (sub / "v.toml").write_text('[pipeline]\nbase = "../calibration-example.toml"\n[wear]\nk_a = 2e-4\n')
     log = tmp_path / "extra_log.csv"
     shutil.copyfile(project / "data" / "field_log_synthetic.csv", log)
     out1 = project / "run1"
     # the base's ../data/tread_depths_example.csv is relative to pipelines/, not to pipelines/variants/
-    r1 = run(sub / "v.toml", out1, [*SMALL, "study.seed=7"], [log], jobs=1, verbosity=-1)
-    assert {what for _, what, _ in r1.stages} == {"ran"}
+    small = [s for s in SMALL if not s.startswith("calibration.")]  # the base names the tread file itself
+    r1 = run(sub / "v.toml", out1, [*small, "study.seed=7"], [log], jobs=1, verbosity=-1)
+    assert {what for name, what, _ in r1.stages if not name.startswith("fleet")} == {"ran"}
     text = (out1 / "config.toml").read_text()
     assert "base =" not in text and "k_a = 0.0002" in text and "seed = 7" in text
     elsewhere = tmp_path / "cwd"

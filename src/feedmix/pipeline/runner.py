@@ -279,7 +279,9 @@ def definition_conflicts(stages: dict) -> list[str]:
         rec = stages.get(name)
         if not rec or name == "report":
             continue
-        for key, value in sorted((rec.get("params") or {}).items()):
+        # the definition's own keys first: a study band follows its parameter, so it differs with it
+        for key, value in sorted((rec.get("params") or {}).items(), key=lambda kv: (kv[0].startswith("bands."),
+                                                                                    kv[0])):
             if key in seen and seen[key][1] != value:
                 out.append(f"stage {name} ran with {key} = {_fmt(value)}, stage {seen[key][0]} with "
                            f"{_fmt(seen[key][1])}")

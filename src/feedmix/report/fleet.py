@@ -126,5 +126,6 @@ def fleet_section(fs: dict, machines, tyres, posterior, gmap, gain_summary: dict
                            + (" · ..." if len(fw) > 12 else "") + " (all in fleet_summary.json).", "warning"))
     notes = fs.get("notes") or []
     if notes:
-        blocks.append(Para("Notes: " + " · ".join(sorted(set(n.split(": ", 1)[1] for n in notes))), "note"))
+        remarks = sorted(set(n.split(": ", 1)[1] for n in notes))
+        blocks.append(Para("Remarks of the assessment: " + " · ".join(remarks), "note"))
     return Section("fleet", "Field evidence: the fleet", blocks)
