@@ -78,6 +78,28 @@ STATUS_DTYPE = np.dtype([
     ("b_model", np.int64),          # model whose steady smoothed covariance the backward pass holds
     ("b_exact", np.int64),          # 1 when that covariance is the model's precomputed one
     ("b_slot", np.int64),           # PSbuf entry of the current smoothed covariance
+    # the gap cache (:class:`GapCache`)
+    ("gap_cache", np.int64),        # 1 when gaps may be cached and replayed
+    ("n_gap", np.int64),            # entries of the cache
+    ("n_events", np.int64),         # gaps the forward pass took whole from an entry (GapCache.ev_k)
+    ("f_rec", np.int64),            # 1 while the forward pass records a gap's sequence
+    ("f_rec_b", np.int64),          # its model, gap length, first step and first Pbuf slot
+    ("f_rec_L", np.int64),
+    ("f_rec_k0", np.int64),
+    ("f_rec_slot0", np.int64),
+    ("f_rep", np.int64),            # 1 while the forward pass replays an entry
+    ("f_rep_e", np.int64),          # its entry, position in it and first step
+    ("f_rep_j", np.int64),
+    ("f_rep_k0", np.int64),
+    ("n_replayed", np.int64),       # forward steps taken from the cache
+    ("b_event", np.int64),          # next gap (GapCache.ev_k index) the backward pass meets, descending
+    ("b_rec", np.int64),            # 1 while the backward pass records an entry's smoothed sequence
+    ("b_rec_e", np.int64),
+    ("b_rep", np.int64),            # 1 while the backward pass replays one
+    ("b_rep_e", np.int64),
+    ("b_rep_j", np.int64),
+    ("b_rep_k0", np.int64),
+    ("n_replayed_backward", np.int64),  # backward steps taken from the cache
 ])
 
 
@@ -100,7 +122,8 @@ class ForwardStore(NamedTuple):
 
     x, P : current mean (n,) and covariance (n, n); xf : filtered means (N, n);
     slot : index into Pbuf per step, -1 for a steady step (N,) int32; Pbuf : stored
-    filtered covariances (cap, n, n); innov : normalised innovations (N, m);
+    filtered covariances (cap, n, n); Kbuf, Sbuf : the gain rows (cap, m, n) and innovation
+    variances (cap, m) of those steps (for the gap cache); innov : normalised innovations (N, m);
     loglik : (1,).
     """
 
@@ -109,6 +132,8 @@ class ForwardStore(NamedTuple):
     xf: np.ndarray
     slot: np.ndarray
     Pbuf: np.ndarray
+    Kbuf: np.ndarray
+    Sbuf: np.ndarray
     innov: np.ndarray
     loglik: np.ndarray
 
@@ -129,6 +154,44 @@ class SteadyState(NamedTuple):
     G: np.ndarray
     Ps: np.ndarray
     known: np.ndarray
+
+
+class GapCache(NamedTuple):
+    """Covariance sequences after a gap, computed at the first gap of each (model, length) and replayed at the others.
+
+    A gap is a run of steps with every channel missing, entered from the steady state.  From
+    there until the filter is steady again the filtered covariances, gains and innovation
+    variances depend only on the model and the gap's length, not on the data; so do the
+    smoother's gains and smoothed covariances from the step the filter is steady again back to
+    the step the smoother is.  The first such gap is run by the full recursion and recorded (its
+    covariances stay in ``Pbuf``/``PSbuf``); at a later gap of the same length and model the
+    stored sequence is replayed (only the means are computed), as long as the log matches the
+    recorded pattern (every channel valid after the gap, the same model); where it stops
+    matching, the full recursion takes over from the stored covariance of the step before.
+
+    key_b, key_L : (C,) model and gap length [samples] of each entry; slot0, length : (C,) its
+    first ``Pbuf`` slot and number of steps (gap plus re-convergence); back_k0 : (C,) the step at
+    which the backward pass recorded the entry's smoothed sequence (its template, -1: none yet);
+    back_len : (C,) its number of steps (0: none); back_exact : (C,) ``b_exact`` at its end;
+    ev_k, ev_e : (E,) first step and entry of each gap the forward pass took whole from an entry
+    (recorded or replayed), in ascending order.
+    """
+
+    key_b: np.ndarray
+    key_L: np.ndarray
+    slot0: np.ndarray
+    length: np.ndarray
+    back_k0: np.ndarray
+    back_len: np.ndarray
+    back_exact: np.ndarray
+    ev_k: np.ndarray
+    ev_e: np.ndarray
+
+    @classmethod
+    def empty(cls, entries: int, events: int) -> "GapCache":
+        C, E = max(1, entries), max(1, events)
+        z = lambda n: np.zeros(n, dtype=np.int64)  # noqa: E731
+        return cls(z(C), z(C), z(C), z(C), np.full(C, -1, dtype=np.int64), z(C), z(C), z(E), z(E))
 
 
 @dataclass(frozen=True)
@@ -178,6 +241,10 @@ class FilterOutput:
         Number of steps run with the frozen (steady-state) gain.
     P_first : ndarray, shape (n, n)
         Smoothed covariance at the first sample (None without smoother).
+    replayed_forward, replayed_backward : int
+        Number of steps whose covariances came from the gap cache (:class:`GapCache`).
+    gap_cache_entries : int
+        Number of (model, gap length) entries the cache recorded.
     """
 
     x_filt: np.ndarray | None
@@ -190,6 +257,9 @@ class FilterOutput:
     steady_forward: int
     steady_backward: int
     P_first: np.ndarray | None = None
+    replayed_forward: int = 0
+    replayed_backward: int = 0
+    gap_cache_entries: int = 0
 
     @property
     def nis(self) -> np.ndarray:
@@ -234,7 +304,32 @@ def _quad(F, P, Q, out, tmp):
 
 
 @numba.njit(cache=True)
-def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first):
+def _all_missing(z, k):
+    for c in range(z.shape[1]):
+        if not np.isnan(z[k, c]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _gap_entry(gc, n_gap, b, L):
+    """The cache entry of a gap of ``L`` samples on model ``b`` (-1: none)."""
+    for e in range(n_gap):
+        if gc.key_b[e] == b and gc.key_L[e] == L:
+            return e
+    return -1
+
+
+@numba.njit(cache=True)
+def _add_event(gc, s, k, e):
+    if s.n_events < gc.ev_k.shape[0]:
+        gc.ev_k[s.n_events] = k
+        gc.ev_e[s.n_events] = e
+        s.n_events += 1
+
+
+@numba.njit(cache=True)
+def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first, gc):
     """Forward pass from step k0; returns the step at which it stopped (N, or earlier if Pbuf is full)."""
     F_all, Q_all, H, R = model.F, model.Q, model.H, model.R
     x, P = fw.x, fw.P
@@ -270,6 +365,75 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first):
                 else:
                     s.steady = 0
         b_prev = b
+        # --- the gap cache: record the first gap of each (model, length), replay the others
+        if s.f_rec == 1:
+            j = k - s.f_rec_k0
+            if not (b == s.f_rec_b and (j < s.f_rec_L or allv)):
+                s.f_rec = 0  # the log leaves the pattern (a model change, a channel missing): no entry
+        if s.gap_cache == 1 and s.f_rep == 0 and s.steady == 1 and k > 0 and _all_missing(z, k):
+            L = 1
+            while k + L < N and _all_missing(z, k + L):
+                L += 1
+            e = _gap_entry(gc, s.n_gap, b, L)
+            if e >= 0:
+                s.f_rep = 1
+                s.f_rep_e = e
+                s.f_rep_j = 0
+                s.f_rep_k0 = k
+                s.steady = 0
+                s.have_prev = 0
+            elif s.n_gap < gc.key_b.shape[0]:
+                s.f_rec = 1
+                s.f_rec_b = b
+                s.f_rec_L = L
+                s.f_rec_k0 = k
+                s.f_rec_slot0 = s.n_buffered
+        if s.f_rep == 1:
+            e = s.f_rep_e
+            j = s.f_rep_j
+            sl = gc.slot0[e] + j
+            if b == gc.key_b[e] and (j < gc.key_L[e] or allv):
+                for i in range(n):                    # x = F x
+                    acc = 0.0
+                    for jj in range(n):
+                        acc += F[i, jj] * x[jj]
+                    xp[i] = acc
+                for i in range(n):
+                    x[i] = xp[i]
+                if j >= gc.key_L[e]:
+                    for c in range(m):
+                        hx = 0.0
+                        for jj in range(n):
+                            hx += H[c, jj] * x[jj]
+                        y = z[k, c] - hx
+                        for jj in range(n):
+                            x[jj] += fw.Kbuf[sl, c, jj] * y
+                        S = fw.Sbuf[sl, c]
+                        fw.innov[k, c] = y / np.sqrt(S)
+                        fw.loglik[0] -= 0.5 * (log2pi + np.log(S) + y * y / S)
+                else:
+                    for c in range(m):
+                        fw.innov[k, c] = np.nan
+                for i in range(n):
+                    fw.xf[k, i] = x[i]
+                fw.slot[k] = sl
+                s.n_replayed += 1
+                s.f_rep_j = j + 1
+                if j + 1 == gc.length[e]:
+                    # the recorded gap ended on the steady state: so does this one
+                    s.f_rep = 0
+                    s.steady = 1
+                    for i in range(n):
+                        for jj in range(n):
+                            P[i, jj] = fw.Pbuf[sl, i, jj]
+                    _add_event(gc, s, s.f_rep_k0, e)
+                continue
+            # the log leaves the recorded pattern: the full recursion goes on from the stored covariance
+            for i in range(n):
+                for jj in range(n):
+                    P[i, jj] = fw.Pbuf[sl - 1, i, jj]
+            s.f_rep = 0
+            s.have_prev = 0
         if not (s.steady == 1 and allv) and s.n_buffered >= cap:
             return k
         skip = update_first and k == 0  # the prior is at the first sample
@@ -342,6 +506,10 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first):
         for i in range(n):
             for j in range(n):
                 fw.Pbuf[nb, i, j] = P[i, j]
+        for c in range(m):
+            fw.Sbuf[nb, c] = Sc[c]
+            for j in range(n):
+                fw.Kbuf[nb, c, j] = Kc[c, j]
         fw.slot[k] = nb
         s.n_buffered = nb + 1
         if allv:
@@ -363,6 +531,16 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first):
                 for j in range(n):
                     Pp_prev[i, j] = Pp[i, j]
             s.have_prev = 1
+            if s.steady == 1 and s.f_rec == 1:
+                # a recorded gap is over: its sequence becomes an entry of the cache
+                e = s.n_gap
+                gc.key_b[e] = s.f_rec_b
+                gc.key_L[e] = s.f_rec_L
+                gc.slot0[e] = s.f_rec_slot0
+                gc.length[e] = k - s.f_rec_k0 + 1
+                s.n_gap = e + 1
+                s.f_rec = 0
+                _add_event(gc, s, s.f_rec_k0, e)
         else:
             s.have_prev = 0
     return N
@@ -486,7 +664,7 @@ def _std_pairs(Ps, T, srows, pairs, std_k, cp_k):
 
 
 @numba.njit(cache=True)
-def _backward(model, schedule, k_start, fw, ss, tol, tol_known, T, srows, pairs, sm, st):
+def _backward(model, schedule, k_start, fw, ss, tol, tol_known, T, srows, pairs, sm, st, gc):
     """RTS smoother from step ``k_start`` down to 0 (filter coordinates x~; ``T`` maps back std and pairs).
 
     Resumable: returns -1 when done, or the step to resume from when ``sm.PSbuf`` is full
@@ -516,6 +694,75 @@ def _backward(model, schedule, k_start, fw, ss, tol, tol_known, T, srows, pairs,
         s.b_prev_fst = 1 if slot[k] < 0 else 0
     for k in range(k_start, -1, -1):
         changed = True
+        if k < N - 1 and not (k == k_start and s.b_pending == 1) and s.gap_cache == 1:
+            # --- the gap cache (see GapCache): record the smoothed sequence of an entry, replay it at its other gaps
+            if s.b_rec == 1:
+                e = s.b_rec_e
+                if not _in_gap_region(gc, e, gc.back_k0[e], k, slot, schedule):
+                    s.b_rec = 0
+                    gc.back_k0[e] = -1
+            if s.b_rep == 0:
+                while s.b_event >= 0 and gc.ev_k[s.b_event] + gc.length[gc.ev_e[s.b_event]] - 1 > k:
+                    s.b_event -= 1
+                if s.b_event >= 0 and gc.ev_k[s.b_event] + gc.length[gc.ev_e[s.b_event]] - 1 == k:
+                    # the last step of a gap the forward pass took from an entry: the smoother enters it steady?
+                    e = gc.ev_e[s.b_event]
+                    s.b_event -= 1
+                    be = gc.key_b[e]
+                    if (s.b_steady == 1 and s.b_model == be and schedule[k + 1] == be
+                            and (ss.known[be] != 2 or s.b_exact == 1)):
+                        if gc.back_len[e] > 0:
+                            s.b_rep = 1
+                            s.b_rep_e = e
+                            s.b_rep_j = 0
+                            s.b_rep_k0 = k
+                        elif s.b_rec == 0 and gc.back_k0[e] < 0:
+                            s.b_rec = 1
+                            s.b_rec_e = e
+                            gc.back_k0[e] = k
+            if s.b_rep == 1:
+                e = s.b_rep_e
+                j = s.b_rep_j
+                kt = gc.back_k0[e] - j                  # the template's step
+                be = gc.key_b[e]
+                if _in_gap_region(gc, e, s.b_rep_k0, k, slot, schedule):
+                    F = F_all[be]
+                    G = sm.Gbuf[slot[k]] if slot[k] >= 0 else ss.G[be]
+                    for i in range(n):                  # d = x_s[k+1] - F x_f[k]
+                        acc = 0.0
+                        for jj in range(n):
+                            acc += F[i, jj] * xf[k, jj]
+                        d[i] = xs[k + 1, i] - acc
+                    for i in range(n):                  # x_s = x_f + G d
+                        acc = xf[k, i]
+                        for jj in range(n):
+                            acc += G[i, jj] * d[jj]
+                        xs[k, i] = acc
+                    sm.bslot[k] = sm.bslot[kt]
+                    for i in range(sm.std.shape[1]):
+                        sm.std[k, i] = sm.std[kt, i]
+                    for p in range(pairs.shape[0]):
+                        sm.cpairs[k, p] = sm.cpairs[kt, p]
+                    s.n_replayed_backward += 1
+                    s.b_rep_j = j + 1
+                    if j + 1 == gc.back_len[e]:
+                        # the template ended on the steady smoothed covariance: so does this gap
+                        s.b_rep = 0
+                        s.b_slot = sm.bslot[kt]
+                        Ps[:, :] = sm.PSbuf[s.b_slot]
+                        s.b_steady = 1
+                        s.b_exact = gc.back_exact[e]
+                        s.b_model = be
+                        s.b_prev_fst = 1 if slot[k] < 0 else 0
+                    continue
+                # the log leaves the template's pattern: the full recursion goes on from its covariance
+                s.b_rep = 0
+                s.b_slot = sm.bslot[kt + 1]
+                Ps[:, :] = sm.PSbuf[s.b_slot]
+                s.b_steady = 0
+                s.b_exact = 0
+                s.b_model = be
+                s.b_prev_fst = 0
         if k < N - 1 and not (k == k_start and s.b_pending == 1):
             b = schedule[k + 1]
             F = F_all[b]
@@ -612,8 +859,29 @@ def _backward(model, schedule, k_start, fw, ss, tol, tol_known, T, srows, pairs,
             for p in range(pairs.shape[0]):
                 sm.cpairs[k, p] = sm.cpairs[k + 1, p]
         sm.bslot[k] = s.b_slot
+        if s.b_rec == 1 and s.b_steady == 1:
+            # the recorded gap's smoothed sequence is back on the steady state: the entry's template
+            e = s.b_rec_e
+            gc.back_len[e] = gc.back_k0[e] - k + 1
+            gc.back_exact[e] = s.b_exact
+            s.b_rec = 0
+    if s.b_rep == 1:
+        Ps[:, :] = sm.PSbuf[sm.bslot[0]]
     sm.P_first[:, :] = Ps
     return -1
+
+
+@numba.njit(cache=True)
+def _in_gap_region(gc, e, k_last, k, slot, schedule):
+    """Whether step ``k`` of the backward pass still matches entry ``e``'s pattern (its gap ends at ``k_last``).
+
+    Inside the forward sequence it does (the forward pass checked it); before the gap the forward
+    pass must be steady on the entry's model.
+    """
+    if k > k_last - gc.length[e]:
+        return True
+    be = gc.key_b[e]
+    return slot[k] < 0 and schedule[k] == be and schedule[k + 1] == be
 
 
 @numba.njit(cache=True)
@@ -696,7 +964,8 @@ def _bank(a, n):
 
 def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: LinearFunctional | None = None,
                   smooth=True, buffer=4096, transform=None, update_first=False, schedule=None,
-                  tol_known=BANK_TOL, return_filtered=False, precompute=None, std_states=None) -> FilterOutput:
+                  tol_known=BANK_TOL, return_filtered=False, precompute=None, std_states=None,
+                  gap_cache=True) -> FilterOutput:
     """Fast Kalman filter and RTS smoother.
 
     Parameters
@@ -743,6 +1012,10 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
     return_filtered : bool
         Also return the filtered means (``x_filt``; None otherwise: on long logs the
         smoothed means are written into their memory).
+    gap_cache : bool
+        Record the covariance sequence after the first gap of each length and model and
+        replay it at the others (:class:`GapCache`); False runs the full recursion after
+        every gap (the reference of the cache).
 
     Returns
     -------
@@ -762,9 +1035,16 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
     N, m, B = z.shape[0], model.H.shape[0], Fb.shape[0]
     sched = np.zeros(N, dtype=np.int64) if schedule is None else np.ascontiguousarray(schedule, dtype=np.int64)
     st = np.zeros(1, dtype=STATUS_DTYPE)
+    cap0 = max(1, min(buffer, N))
     fw = ForwardStore(np.array(x0t, dtype=float).ravel().copy(), np.array(P0t, dtype=float).copy(),
-                      np.empty((N, n)), np.empty(N, dtype=np.int32), np.empty((max(1, min(buffer, N)), n, n)),
-                      np.full((N, m), np.nan), np.zeros(1))
+                      np.empty((N, n)), np.empty(N, dtype=np.int32), np.empty((cap0, n, n)), np.empty((cap0, m, n)),
+                      np.empty((cap0, m)), np.full((N, m), np.nan), np.zeros(1))
+    # gaps (every channel missing) entered from a valid sample: the cache holds at most one entry per gap
+    missing = np.isnan(z).all(axis=1)
+    n_gaps = int(np.count_nonzero(missing[1:] & ~missing[:-1]))
+    del missing
+    gc = GapCache.empty(min(n_gaps, 256), n_gaps)
+    st[0]["gap_cache"] = 1 if (gap_cache and tol > 0 and n_gaps > 1) else 0
     ss = SteadyState(np.zeros((B, n, n)), np.zeros((B, n, n)), np.zeros((B, m, n)), np.ones((B, m)),
                      np.zeros((B, n, n)), np.zeros((B, n, n)), np.zeros(B, dtype=np.int64))
     tol_run = tol if tol > 0 else -1.0
@@ -776,16 +1056,19 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
             ss.known[b] = 2
     k = 0
     while True:
-        k = _forward(model, z, sched, k, fw, ss, st, tol_run, tol_kn, update_first)
+        k = _forward(model, z, sched, k, fw, ss, st, tol_run, tol_kn, update_first, gc)
         if k >= N:
             break
-        fw = fw._replace(Pbuf=np.concatenate([fw.Pbuf, np.empty_like(fw.Pbuf)]))
+        fw = fw._replace(Pbuf=np.concatenate([fw.Pbuf, np.empty_like(fw.Pbuf)]),
+                         Kbuf=np.concatenate([fw.Kbuf, np.empty_like(fw.Kbuf)]),
+                         Sbuf=np.concatenate([fw.Sbuf, np.empty_like(fw.Sbuf)]))
     pairs_arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
     s = st[0]
     if not smooth:
         empty = np.empty((0, n))
         return FilterOutput(fw.xf @ T.T if return_filtered else None, empty, empty, np.empty((0, len(pairs_arr))),
-                            fw.innov, float(fw.loglik[0]), np.zeros((0, 0)), int(s["n_steady"]), 0)
+                            fw.innov, float(fw.loglik[0]), np.zeros((0, 0)), int(s["n_steady"]), 0,
+                            replayed_forward=int(s["n_replayed"]), gap_cache_entries=int(s["n_gap"]))
     tmp = np.empty((n, n))
     for b in range(B):
         if ss.known[b] == 1:
@@ -802,9 +1085,10 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
                      np.empty((cap, n, n)), np.empty(N, dtype=np.int32), np.empty((max(16, min(buffer, N)), n, n)),
                      np.empty((n, n)), np.full(B, -1, dtype=np.int64), np.empty((B, len(srows))),
                      np.empty((B, len(pairs_arr))))
+    st[0]["b_event"] = st[0]["n_events"] - 1
     k = N - 1
     while True:
-        k = _backward(model, sched, k, fw, ss, tol_run, tol_kn, Tc, srows, pairs_arr, sm, st)
+        k = _backward(model, sched, k, fw, ss, tol_run, tol_kn, Tc, srows, pairs_arr, sm, st, gc)
         if k < 0:
             break
         sm = sm._replace(PSbuf=np.concatenate([sm.PSbuf, np.empty_like(sm.PSbuf)]))
@@ -829,8 +1113,11 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
     # back to the original coordinates, in place
     xs = sm.xs
     _rows_times(sm.xs, Tc, xs)
+    s = st[0]
     return FilterOutput(x_filt, xs, sm.std, sm.cpairs, fw.innov, float(fw.loglik[0]), fcov,
-                        int(s["n_steady"]), int(st[0]["n_steady_backward"]), T @ sm.P_first @ T.T)
+                        int(s["n_steady"]), int(s["n_steady_backward"]), T @ sm.P_first @ T.T,
+                        replayed_forward=int(s["n_replayed"]), replayed_backward=int(s["n_replayed_backward"]),
+                        gap_cache_entries=int(s["n_gap"]))
 
 
 @numba.njit(cache=True)
