@@ -1,6 +1,8 @@
 """Benchmark of `feedmix fuse`: the whole command on an 8 h 100 Hz log against filterpy (issue 13, scale).
 
-Run:  python tests/benchmarks/bench_fusion.py [--hours 8] [--repeats 3] [--ref-samples 5000]
+Run:  python tests/benchmarks/bench_fusion.py [--hours 8] [--gap-every 1800] [--repeats 3] [--ref-samples 5000]
+
+(the documented figures: ``--hours 8`` (a 1 s gap every 30 min) and ``--hours 1 --gap-every 1200`` (2 gaps)).
 
 Measured side by side in the same run, medians of ``--repeats`` runs:
 
@@ -8,7 +10,8 @@ Measured side by side in the same run, medians of ``--repeats`` runs:
   segments, contact linearisation, filter and smoother, the model-form and
   parameter fusions, writing fusion.parquet and fusion.json), wall time and
   peak resident memory (``ru_maxrss`` of the child);
-* the same with a 1 s gap every 30 min;
+* the same with a gap of ``--gap-length`` s (1 s) every ``--gap-every`` s (30 min), at
+  each multiple of it that leaves the gap inside the log;
 * the reference: one filterpy ``KalmanFilter`` predict/update loop plus
   ``rts_smoother`` of the same state size (11 states, 1 channel) on
   ``--ref-samples`` samples, scaled per sample to the log.
@@ -44,7 +47,7 @@ from feedmix.params import MixerParams  # noqa: E402
 
 
 def _fuse_command(log_path: Path, out: Path) -> tuple[float, float, int]:
-    """Wall time [s], peak RSS [MB] and exit code of one `feedmix fuse` subprocess."""
+    """Wall time [s], peak RSS [MiB] and exit code of one `feedmix fuse` subprocess."""
     cmd = [sys.executable, "-m", "feedmix.cli", "fuse", str(log_path), "--design", "baseline",
            "--sensor-height", "0.5", "--out", str(out)]
     t0 = time.perf_counter()
@@ -63,6 +66,8 @@ def main(argv=None):
     ap.add_argument("--hours", type=float, default=8.0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--ref-samples", type=int, default=5000)
+    ap.add_argument("--gap-every", type=float, default=1800.0, help="seconds between gaps in the gapped copy")
+    ap.add_argument("--gap-length", type=float, default=1.0, help="length of each gap [s]")
     a = ap.parse_args(argv)
     params = MixerParams()
     rate = 100.0
@@ -75,14 +80,16 @@ def main(argv=None):
     write_parquet(log, full, {"t": "s", "acc_lat": "m s^-2"})
     gapped = log.copy()
     z = gapped["acc_lat"].to_numpy().copy()
-    gap_every, gap_len = int(1800 * rate), int(rate)
-    for s in range(gap_every, n, gap_every):
+    gap_every, gap_len = int(round(a.gap_every * rate)), int(round(a.gap_length * rate))
+    starts = list(range(gap_every, n - gap_len, gap_every))
+    for s in starts:
         z[s:s + gap_len] = np.nan
     gapped["acc_lat"] = z
     gap_path = work / "log_gaps.parquet"
     write_parquet(gapped, gap_path, {"t": "s", "acc_lat": "m s^-2"})
     print(f"log: {n} samples ({a.hours:g} h at {rate:g} Hz), made in {time.perf_counter() - t0:.1f} s; "
-          f"{(n - 1) // gap_every} gaps of {gap_len} samples in the gapped copy")
+          f"{len(starts)} gaps of {gap_len} samples in the gapped copy (every {a.gap_every:g} s); "
+          f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
     _fuse_command(full, work / "warm")  # compile and cache the kernels (not timed)
     runs = [_fuse_command(full, work / f"out{i}") for i in range(a.repeats)]
@@ -106,15 +113,20 @@ def main(argv=None):
 
     print(f"feedmix fuse (whole command), complete log: median {med:.2f} s "
           f"({', '.join(f'{r[0]:.2f}' for r in runs)})")
-    print(f"feedmix fuse (whole command), 1 s gap per 30 min: median {med_g:.2f} s "
+    print(f"feedmix fuse (whole command), {len(starts)} gaps of {a.gap_length:g} s: median {med_g:.2f} s "
           f"({', '.join(f'{r[0]:.2f}' for r in runs_g)})")
     print(f"filterpy KalmanFilter + rts_smoother: median {med_ref:.2f} s for {a.ref_samples} samples "
           f"({med_ref / a.ref_samples * 1e6:.1f} us/sample) -> {ref_full:.0f} s scaled to {n} samples")
     print(f"ratio filterpy / feedmix fuse: {ref_full / med:.1f}x (complete log), {ref_full / med_g:.1f}x (with gaps)"
           f"   [requirement >= 25x: {'met' if ref_full / med >= 25 else 'NOT met'}]")
     print(f"gaps cost: {med_g / med - 1:+.1%}   [requirement <= 20 %: {'met' if med_g / med <= 1.2 else 'NOT met'}]")
-    print(f"peak memory of feedmix fuse: {peak:.0f} MB   [requirement < 1536 MB: "
-          f"{'met' if peak < 1536 else 'NOT met'}]; exit codes {codes}")
+    peak_c = max(r[1] for r in runs)
+    peak_g = max(r[1] for r in runs_g)
+    # ru_maxrss is in KiB: MiB here, and the requirement's 1.5 GB read strictly as 1.5e9 bytes (1430 MiB)
+    print(f"peak memory of feedmix fuse: {peak_c:.0f} MiB complete, {peak_g:.0f} MiB with gaps "
+          f"({peak * 2**20 / 1e9:.3f} GB)   [requirement < 1.5 GB: {'met' if peak * 2**20 < 1.5e9 else 'NOT met'}]; "
+          f"exit codes {codes}; "
+          f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

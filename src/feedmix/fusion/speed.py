@@ -69,16 +69,56 @@ def moving_mean(x, n):
     return (c[n:] - c[:-n]) / n
 
 
+#: Gaps shorter than this fraction of the envelope's window are filled by interpolation (a line across a few
+#: samples is closer to the signal than leaving them out, which leaks the other vibration into the envelope);
+#: longer ones are left out of it (see :func:`envelope`).  A gap of h samples moves the phase rate by about
+#: h / n_win (0.75 % for a 1 s gap at 0.5 Hz): under 1 % of the window that is below the filter's speed bin.
+SHORT_GAP = 0.01
+
+
+def long_gaps(acc, min_len) -> list[tuple[int, int]]:
+    """``(start, end)`` of the runs of NaN in ``acc`` at least ``min_len`` samples long."""
+    miss = ~np.isfinite(np.asarray(acc, dtype=float))
+    if not miss.any():
+        return []
+    d = np.diff(np.concatenate([[0], miss.astype(np.int8), [0]]))
+    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)) if b - a >= min_len]
+
+
+def _window(revs, omega_ref, rate, n):
+    return min(n, max(8, int(round(revs * 2 * math.pi / omega_ref * rate))))
+
+
 def envelope(acc, rate, theta0, revs, omega_ref):
-    """Complex envelope of ``acc`` demodulated by the phase ``theta0`` [rad], Hann low-pass of ``revs`` revolutions."""
+    """Complex envelope of ``acc`` demodulated by the phase ``theta0`` [rad], Hann low-pass of ``revs`` revolutions.
+
+    Short gaps are interpolated; gaps of at least :data:`SHORT_GAP` of the window are left
+    out of the low-pass by normalised convolution (Knutsson & Westin, "Normalized and
+    differential convolution", CVPR 1993): the windowed sum of the valid samples divided by
+    the window's weight on them, so a gap shorter than the window neither dips the envelope
+    nor turns its phase (a line drawn across it would, and the speed track and the load
+    segments would follow).  Where less than a quarter of the window's weight is valid the
+    envelope is interpolated from its neighbours.
+    """
     x = spectrum._fill_gaps(acc)
-    x = x - np.mean(x)
-    n_win = max(8, int(round(revs * 2 * math.pi / omega_ref * rate)))
-    n_win = min(n_win, len(x))
+    n_win = _window(revs, omega_ref, rate, len(x))
+    hole = np.zeros(len(x), dtype=bool)
+    for a, b in long_gaps(acc, SHORT_GAP * n_win):
+        hole[a:b] = True
+    x = x - np.mean(x[~hole] if not hole.all() else x)
     w = np.hanning(n_win)
     w /= w.sum()
-    bb = x * np.exp(-1j * theta0)
-    return 2.0 * oaconvolve(bb, w, mode="same"), float(np.sqrt(np.sum(w * w)))
+    if hole.any():
+        x[hole] = 0.0
+    env = 2.0 * oaconvolve(x * np.exp(-1j * theta0), w, mode="same")
+    if hole.any():
+        weight = oaconvolve((~hole).astype(float), w, mode="same")
+        ok = weight > 0.25
+        env[ok] /= weight[ok]
+        if ok.any() and not ok.all():
+            idx = np.arange(len(x))
+            env[~ok] = np.interp(idx[~ok], idx[ok], env[ok].real) + 1j * np.interp(idx[~ok], idx[ok], env[ok].imag)
+    return env, float(np.sqrt(np.sum(w * w)))
 
 
 def line_presence(env_abs, noise_std, env_gain, fraction=0.2, snr=8.0):
@@ -162,6 +202,9 @@ def track_speed(acc, rate, omega_nominal, band, exclude=(), window=60.0, revs=4.
     edges = np.flatnonzero(np.diff(on.astype(np.int8))) + 1
     for e in [0, n, *edges.tolist()]:
         trusted[max(0, e - half):min(n, e + half)] = False
+    # and of long gaps (SHORT_GAP): the envelope's phase rate is off there (about h / n_win for h samples missing)
+    for a, b in long_gaps(acc, SHORT_GAP * _window(revs, med0, rate, n)):
+        trusted[max(0, a - half):min(n, b + half)] = False
     if np.any(trusted):
         idx = np.arange(n)
         w = np.interp(idx, idx[trusted], w[trusted])
