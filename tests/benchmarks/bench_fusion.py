@@ -92,8 +92,10 @@ def main(argv=None):
           f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
     _fuse_command(full, work / "warm")  # compile and cache the kernels (not timed)
-    runs = [_fuse_command(full, work / f"out{i}") for i in range(a.repeats)]
-    runs_g = [_fuse_command(gap_path, work / f"outg{i}") for i in range(a.repeats)]
+    runs, runs_g = [], []
+    for i in range(a.repeats):  # interleaved: a change of the machine's load hits both cases alike
+        runs.append(_fuse_command(full, work / f"out{i}"))
+        runs_g.append(_fuse_command(gap_path, work / f"outg{i}"))
     med = statistics.median(r[0] for r in runs)
     med_g = statistics.median(r[0] for r in runs_g)
     peak = max(r[1] for r in runs + runs_g)

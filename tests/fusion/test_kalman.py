@@ -6,7 +6,7 @@ import pytest
 from feedmix.fusion import FusionSettings, kalman
 from feedmix.fusion import statespace as ss
 from feedmix.fusion.inputs import prepare
-from feedmix.fusion.smoothing import STD_STATES, RunSchedule, run_pass
+from feedmix.fusion.smoothing import GAP_TOL, STD_STATES, RunSchedule, run_pass, segment_functional
 from feedmix.fusion.synthetic import synthetic_log
 
 
@@ -94,3 +94,109 @@ def test_steady_state_is_used_on_long_logs(params_module):
     assert np.max(_rel(fast.x_smooth, full.x_smooth)) < 1e-8
     sd_full = full.std_smooth[:, list(STD_STATES)]  # a pass returns the std of these states
     assert np.max(np.abs(fast.std_smooth - sd_full) / sd_full) < 1e-8
+
+
+# --- the gap cache (kalman.GapCache): the covariances after a gap are replayed, not recomputed ---------------------
+
+def _oscillator_bank(dt=0.01):
+    """Two models of a lightly damped 2 Hz oscillator (1 % apart in frequency) plus a random-walk bias, one channel."""
+    from scipy.linalg import expm
+
+    F, Q = [], []
+    for f in (2.0, 2.02):
+        w = 2 * np.pi * f
+        A = np.array([[0.0, 1.0, 0.0], [-w * w, -0.2 * w, 0.0], [0.0, 0.0, 0.0]])
+        Qc = np.diag([0.0, 4.0, 1e-4])
+        # Van Loan (1978): the exact discrete process noise of the continuous white noise
+        M = expm(np.block([[-A, Qc], [np.zeros((3, 3)), A.T]]) * dt)
+        Fd = M[3:, 3:].T
+        F.append(Fd)
+        Q.append(0.5 * (Fd @ M[:3, 3:] + (Fd @ M[:3, 3:]).T))
+    return np.array(F), np.array(Q), np.array([[1.0, 0.0, 1.0]]), np.array([1e-2])
+
+
+def _simulate(F, Q, H, R, schedule, seed):
+    rng = np.random.default_rng(seed)
+    n = F.shape[1]
+    x = np.zeros(n)
+    z = np.empty((len(schedule), 1))
+    for k, b in enumerate(schedule):
+        x = F[b] @ x + rng.multivariate_normal(np.zeros(n), Q[b])
+        z[k] = H @ x + rng.normal(0.0, np.sqrt(R))
+    return z
+
+
+def _compare(a, b):
+    """Largest differences of two filter outputs: states relative to their range, std relative, functional relative."""
+    return {"x": float(np.max(_rel(a.x_smooth, b.x_smooth))),
+            "std": float(np.max(np.abs(a.std_smooth - b.std_smooth) / b.std_smooth)),
+            "pairs": float(np.max(np.abs(a.cov_pairs - b.cov_pairs)) / np.max(np.abs(b.cov_pairs))),
+            "fcov": float(np.max(np.abs(a.functional_cov - b.functional_cov)) / np.max(np.abs(b.functional_cov))),
+            "innov": float(np.nanmax(np.abs(a.innov - b.innov))), "loglik": abs(a.loglik - b.loglik)}
+
+
+def test_gap_cache_replays_gaps_of_equal_length_and_model_and_equals_the_full_recursion():
+    F, Q, H, R = _oscillator_bank()
+    N = 40_000
+    schedule = np.zeros(N, dtype=np.int64)
+    schedule[24_000:] = 1
+    z = _simulate(F, Q, H, R, schedule, seed=4)
+    # gaps of 50, 50, 20, 50, 20 samples on model 0; 50, 50 on model 1; one that meets the model change
+    # during its re-convergence (23 990); two 80 apart (the second lands in the first's re-convergence);
+    # one at the end of the log
+    gaps = [(2000, 50), (5000, 50), (8000, 20), (11000, 50), (14000, 20), (17000, 50), (17080, 50),
+            (23_990, 50), (28000, 50), (32000, 50), (36000, 50), (N - 30, 30)]
+    for a, L in gaps:
+        z[a:a + L] = np.nan
+    x0, P0 = np.zeros(3), np.diag([1e-2, 1.0, 1e-2])
+    rows, weights = np.eye(3)[[0, 1]], np.full((2, N), 0.01)
+    func = kalman.LinearFunctional(rows, weights, lambda u: 2.0 * u)  # g(u) = u^2
+    kw = dict(pairs=((0, 1), (2, 2)), functional=func, schedule=schedule, precompute=True)
+    exact = kalman.filter_smooth(F, Q, H, R, z, x0, P0, tol=0.0, **kw)
+    for tol_known in (1e-6, 1e-11):
+        cached = kalman.filter_smooth(F, Q, H, R, z, x0, P0, tol_known=tol_known, **kw)
+        full = kalman.filter_smooth(F, Q, H, R, z, x0, P0, tol_known=tol_known, gap_cache=False, **kw)
+        # the cache was used, forward and backward: (model 0, 50), (model 0, 20), (model 1, 50) recorded once
+        # each and replayed at the other gaps of their kind; steady where the full pass is
+        assert cached.gap_cache_entries >= 3
+        assert cached.replayed_forward > 5 * 50 and cached.replayed_backward > 5 * 50
+        assert full.replayed_forward == full.replayed_backward == 0
+        assert (cached.steady_forward, cached.steady_backward) == (full.steady_forward, full.steady_backward)
+        d = _compare(cached, full)
+        # Both passes hold, when a gap begins, a covariance within tol_known (relative, element-wise) of the
+        # steady state: the full pass its own, the cached one that of the gap it recorded.  That is the only
+        # difference, and the re-convergence contracts it, so the two agree to about tol_known in the
+        # covariances and far better in the means (measured: 2e-9 and 1e-10 at 1e-6; 2e-14 and 1e-15 at 1e-11).
+        assert d["std"] < tol_known and d["pairs"] < tol_known and d["fcov"] < tol_known
+        assert d["x"] < 1e-3 * tol_known + 1e-12 and d["innov"] < 1e-2 * tol_known + 1e-12
+        assert d["loglik"] < tol_known * len(gaps)
+        # and both are the exact recursion's (tol = 0) to the switch's accuracy (measured 5e-7 in the std at 1e-6)
+        for out in (cached, full):
+            e = _compare(out, exact)
+            assert e["std"] < 10 * tol_known and e["x"] < 10 * tol_known
+
+
+def test_gap_cache_on_an_hour_of_mixer_log_equals_the_uncached_pass(params_module):
+    # 1 h at 100 Hz, gaps of 1 s, 1 s, 0.37 s, 1 s, 0.37 s ten minutes apart (the smoother re-converges in about
+    # 6 min): two entries, three gaps replayed
+    from feedmix.fusion.synthetic import AccelNoise
+
+    log, _ = synthetic_log(params_module, "baseline", 3600.0, sensor_height=0.5, seed=1, noise=AccelNoise(dropout=0.0))
+    z = log["acc_lat"].to_numpy().copy()
+    for a, L in ((60_000, 100), (120_000, 100), (180_000, 37), (240_000, 100), (300_000, 37)):
+        z[a:a + L] = np.nan
+    log["acc_lat"] = z
+    settings = FusionSettings(sensor_height=0.5)
+    prep = prepare(log, params_module, "baseline", settings)
+    sched = RunSchedule.constant(len(prep.z), prep.omega, 17500.0, settings.unbalance)
+    rows, weights = segment_functional([(0, len(z))], len(z), 0.01)
+    _, cached, prior = run_pass(prep, sched, settings, rows=rows, weights=weights)
+    _, full, _ = run_pass(prep, sched, settings, rows=rows, weights=weights, prior=prior, gap_cache=False)
+    assert cached.gap_cache_entries == 2 and cached.replayed_forward > 3 * 5000 and cached.replayed_backward > 3 * 20000
+    d = _compare(cached, full)
+    # as in the test above, at the pass's switch tolerance GAP_TOL = 1e-6: the covariances to GAP_TOL, the means
+    # (a gain error of GAP_TOL times an innovation) to a fraction of it (measured: 2e-7 in the std and the
+    # harmonic pairs, 6e-9 in the slip energies' covariance, 1e-9 in the states relative to their range,
+    # 1e-8 in the normalised innovations, 2e-8 in the log-likelihood)
+    assert d["std"] < GAP_TOL and d["pairs"] < GAP_TOL and d["fcov"] < GAP_TOL
+    assert d["x"] < 1e-2 * GAP_TOL and d["innov"] < 1e-1 * GAP_TOL and d["loglik"] < 5 * GAP_TOL

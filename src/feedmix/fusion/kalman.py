@@ -91,6 +91,7 @@ STATUS_DTYPE = np.dtype([
     ("f_rep_e", np.int64),          # its entry, position in it and first step
     ("f_rep_j", np.int64),
     ("f_rep_k0", np.int64),
+    ("f_shared_prev", np.int64),    # 1 when the previous step's Pbuf slot may be shared with other gaps
     ("n_replayed", np.int64),       # forward steps taken from the cache
     ("b_event", np.int64),          # next gap (GapCache.ev_k index) the backward pass meets, descending
     ("b_rec", np.int64),            # 1 while the backward pass records an entry's smoothed sequence
@@ -355,6 +356,18 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first, g
             if np.isnan(z[k, c]):
                 allv = False
         if b != b_prev:
+            if s.f_shared_prev == 1 and fw.slot[k - 1] >= 0:
+                # the previous step's covariance is a cache entry's, shared with gaps whose next model is the
+                # entry's: the smoother gain into this model needs a slot of its own (GapCache)
+                if s.n_buffered >= cap:
+                    return k
+                nb = s.n_buffered
+                fw.Pbuf[nb] = fw.Pbuf[fw.slot[k - 1]]
+                fw.Kbuf[nb] = fw.Kbuf[fw.slot[k - 1]]
+                fw.Sbuf[nb] = fw.Sbuf[fw.slot[k - 1]]
+                fw.slot[k - 1] = nb
+                s.n_buffered = nb + 1
+                s.f_shared_prev = 0
             # a scheduled model change: steady only if the new model's steady state is known
             s.have_prev = 0
             if s.steady == 1:
@@ -417,6 +430,7 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first, g
                 for i in range(n):
                     fw.xf[k, i] = x[i]
                 fw.slot[k] = sl
+                s.f_shared_prev = 1
                 s.n_replayed += 1
                 s.f_rep_j = j + 1
                 if j + 1 == gc.length[e]:
@@ -458,6 +472,7 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first, g
                 fw.innov[k, c] = y / np.sqrt(S)
                 fw.loglik[0] -= 0.5 * (log2pi + np.log(S) + y * y / S)
             fw.slot[k] = -1
+            s.f_shared_prev = 0
             s.n_steady += 1
             for i in range(n):
                 fw.xf[k, i] = x[i]
@@ -511,6 +526,7 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first, g
             for j in range(n):
                 fw.Kbuf[nb, c, j] = Kc[c, j]
         fw.slot[k] = nb
+        s.f_shared_prev = s.f_rec
         s.n_buffered = nb + 1
         if allv:
             if ss.known[b] == 2:

@@ -221,8 +221,10 @@ def fuse(log: pd.DataFrame, params: MixerParams, design: Design | str, settings:
         else:
             warnings.append(("fit_not_identified",
                              f"the likelihood fit of C2 and f is not identified ({fit['message']}); "
-                             "its values are not used, the fusion uses the configured parameters"))
+                             f"its values are not used, the fusion uses the configured C2 = {prep.params.C2:.6g} N/m "
+                             f"and f = {prep.params.f:.6g}"))
         fit["used"] = bool(fit["success"])
+        fit["params_used"] = {"C2": prep.params.C2, "f": prep.params.f}
     height = settings.sensor_height
     segs, rel, changing = plan_segments(prep, settings)
     # the envelope and phase have done their work (speed, on/off, load): free them for long logs

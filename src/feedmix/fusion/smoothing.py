@@ -96,7 +96,7 @@ GAP_TOL = 1e-6
 
 
 def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl=slice(None), rows=None,
-             weights=None, smooth=True, prior=None, sensor_height=None, coarse=False):
+             weights=None, smooth=True, prior=None, sensor_height=None, coarse=False, gap_cache=True):
     """Filter (and smoother) over ``prep.z[sl]`` with the models of ``sched`` (per sample of ``prep``).
 
     Parameters
@@ -118,6 +118,9 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
     coarse : bool
         Switch onto the precomputed steady state at :data:`COARSE_TOL` (for passes whose
         results are needed to about 1e-4: the contact linearisation, the model variants).
+    gap_cache : bool
+        Replay the covariances after repeated gaps (:class:`feedmix.fusion.kalman.GapCache`);
+        False recomputes them (the reference of the cache).
 
     Returns
     -------
@@ -154,7 +157,7 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
     out = kalman.filter_smooth(F, Q, H, prep.R, z, x0, P0, tol=settings.steady_tol, pairs=HARMONIC_PAIRS,
                                functional=functional, smooth=smooth, transform=T, update_first=True,
                                schedule=index, precompute=precompute, tol_known=tol_known,
-                               std_states=STD_STATES)
+                               std_states=STD_STATES, gap_cache=gap_cache)
     return model, out, prior
 
 

@@ -69,10 +69,11 @@ def moving_mean(x, n):
     return (c[n:] - c[:-n]) / n
 
 
-#: Gaps shorter than this fraction of the envelope's window are filled by interpolation (a line across a few
-#: samples is closer to the signal than leaving them out, which leaks the other vibration into the envelope);
-#: longer ones are left out of it (see :func:`envelope`).  A gap of h samples moves the phase rate by about
-#: h / n_win (0.75 % for a 1 s gap at 0.5 Hz): under 1 % of the window that is below the filter's speed bin.
+#: Gaps of at least this fraction of the envelope's window are bridged (:func:`envelope`); shorter ones are
+#: filled by interpolation.  A line drawn across h samples leaves out h samples of the other vibration (the
+#: angular mode at 3.1 Hz is 8x the auger line on the simulated mixer), which leaks into the envelope and its
+#: phase: a 1 s gap in an 8 s window dipped the envelope by 9 % and swung the speed by 14 %; one sample in
+#: a hundredth of the window does not move them measurably.
 SHORT_GAP = 0.01
 
 
@@ -92,32 +93,26 @@ def _window(revs, omega_ref, rate, n):
 def envelope(acc, rate, theta0, revs, omega_ref):
     """Complex envelope of ``acc`` demodulated by the phase ``theta0`` [rad], Hann low-pass of ``revs`` revolutions.
 
-    Short gaps are interpolated; gaps of at least :data:`SHORT_GAP` of the window are left
-    out of the low-pass by normalised convolution (Knutsson & Westin, "Normalized and
-    differential convolution", CVPR 1993): the windowed sum of the valid samples divided by
-    the window's weight on them, so a gap shorter than the window neither dips the envelope
-    nor turns its phase (a line drawn across it would, and the speed track and the load
-    segments would follow).  Where less than a quarter of the window's weight is valid the
-    envelope is interpolated from its neighbours.
+    Missing samples are interpolated.  Where the window touches a gap of at least
+    :data:`SHORT_GAP` of its length the envelope is biased (the other vibration is missing
+    from the window), so there it is bridged: its magnitude and unwrapped phase are
+    interpolated between the unbiased values on either side.
     """
     x = spectrum._fill_gaps(acc)
-    n_win = _window(revs, omega_ref, rate, len(x))
-    hole = np.zeros(len(x), dtype=bool)
-    for a, b in long_gaps(acc, SHORT_GAP * n_win):
-        hole[a:b] = True
-    x = x - np.mean(x[~hole] if not hole.all() else x)
+    x = x - np.mean(x)
+    n = len(x)
+    n_win = _window(revs, omega_ref, rate, n)
     w = np.hanning(n_win)
     w /= w.sum()
-    if hole.any():
-        x[hole] = 0.0
     env = 2.0 * oaconvolve(x * np.exp(-1j * theta0), w, mode="same")
-    if hole.any():
-        weight = oaconvolve((~hole).astype(float), w, mode="same")
-        ok = weight > 0.25
-        env[ok] /= weight[ok]
-        if ok.any() and not ok.all():
-            idx = np.arange(len(x))
-            env[~ok] = np.interp(idx[~ok], idx[ok], env[ok].real) + 1j * np.interp(idx[~ok], idx[ok], env[ok].imag)
+    bad = np.zeros(n, dtype=bool)
+    for a, b in long_gaps(acc, SHORT_GAP * n_win):
+        bad[max(0, a - n_win // 2):min(n, b + n_win // 2 + 1)] = True
+    if bad.any() and not bad.all():
+        idx = np.arange(n)
+        mag = np.interp(idx[bad], idx[~bad], np.abs(env[~bad]))
+        ph = np.unwrap(np.angle(env))
+        env[bad] = mag * np.exp(1j * np.interp(idx[bad], idx[~bad], ph[~bad]))
     return env, float(np.sqrt(np.sum(w * w)))
 
 
@@ -202,9 +197,10 @@ def track_speed(acc, rate, omega_nominal, band, exclude=(), window=60.0, revs=4.
     edges = np.flatnonzero(np.diff(on.astype(np.int8))) + 1
     for e in [0, n, *edges.tolist()]:
         trusted[max(0, e - half):min(n, e + half)] = False
-    # and of long gaps (SHORT_GAP): the envelope's phase rate is off there (about h / n_win for h samples missing)
-    for a, b in long_gaps(acc, SHORT_GAP * _window(revs, med0, rate, n)):
-        trusted[max(0, a - half):min(n, b + half)] = False
+    # and of long gaps, beyond the stretch the envelope bridges (half a window either side, see envelope)
+    n_win = _window(revs, med0, rate, n)
+    for a, b in long_gaps(acc, SHORT_GAP * n_win):
+        trusted[max(0, a - half - n_win // 2):min(n, b + half + n_win // 2)] = False
     if np.any(trusted):
         idx = np.arange(n)
         w = np.interp(idx, idx[trusted], w[trusted])
