@@ -150,5 +150,5 @@ def fit_parameters(prep: PreparedLog, settings: FusionSettings, window: float = 
             "log_likelihood": float(-f0), "success": identified,
             "message": str(res.message) + "".join(f"; {r}" for r in reasons) + ("; not identified" if reasons else ""),
             "identified": identified, "not_identified_because": "; ".join(reasons),
-            "correlation": corr, "window_s": n / prep.rate, "fitted_description": FITTED, "params_object": fitted}
+            "correlation": corr if np.isfinite(corr) else None, "window_s": n / prep.rate, "fitted_description": FITTED, "params_object": fitted}
 
