@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 from scipy import stats
-from scipy.fft import next_fast_len
 
 
 def innovation_diagnostics(innov: np.ndarray, confidence: float = 0.95, lags: int = 20,
@@ -62,13 +61,11 @@ def innovation_diagnostics(innov: np.ndarray, confidence: float = 0.95, lags: in
         n_c = int(np.count_nonzero(np.isfinite(innov[:, c])))
         if n_c < 3 * lags:
             continue
-        e = e - e.sum() / n_c * np.isfinite(innov[:, c])
+        e -= e.sum() / n_c * np.isfinite(innov[:, c])
         var = np.dot(e, e)
-        # autocorrelation at lags 1..lags through the FFT (Wiener-Khinchin), zero-padded: O(N log N)
-        nfft = next_fast_len(len(e) + lags + 1, real=True)
-        spec = np.fft.rfft(e, nfft)
-        acf = np.fft.irfft(spec * np.conj(spec), nfft)
-        rho = acf[1:lags + 1] / var
+        # autocorrelation at lags 1..lags as dot products of shifted views: O(lags N) and no (N,) temporaries
+        # (the FFT's spectra cost 0.15 GB on an 8 h log)
+        rho = np.array([np.dot(e[:-lag], e[lag:]) for lag in range(1, lags + 1)]) / var
         bound = 1.96 / math.sqrt(n_c)
         white[str(c)] = {"autocorrelation": rho.tolist(), "max_abs": float(np.max(np.abs(rho))),
                          "bound_95": bound, "fraction_inside": float(np.mean(np.abs(rho) <= bound))}

@@ -58,6 +58,23 @@ def write_outputs(result: FusionResult, out_dir, provenance: dict | None = None)
     return pq_path, js_path
 
 
+def _large_allocations_by_mmap(threshold: int = 1 << 20):
+    """Have glibc serve allocations of ``threshold`` bytes and more by mmap, so freed arrays go back to the OS.
+
+    glibc raises its mmap threshold to the size of each freed mmapped block (up to 32 MiB), after
+    which the (N,) temporaries of a long log (23 MB at 8 h) come from the heap and stay resident
+    when freed: about 0.1 GB of an 8 h fusion's peak.  Setting the threshold (M_MMAP_THRESHOLD,
+    mallopt(3)) turns that adjustment off.  No effect where the C library has no mallopt.
+    """
+    import ctypes
+    import ctypes.util
+
+    try:
+        ctypes.CDLL(ctypes.util.find_library("c")).mallopt(-3, int(threshold))  # M_MMAP_THRESHOLD = -3
+    except (OSError, AttributeError, TypeError):
+        pass
+
+
 def fuse_file(log_path, params, design, settings: FusionSettings, out_dir, calibrate: bool = False
               ) -> tuple[FusionResult, tuple]:
     """Read a field-log Parquet file, fuse it and write ``fusion.parquet`` and ``fusion.json`` (the CLI's job).
@@ -75,6 +92,7 @@ def fuse_file(log_path, params, design, settings: FusionSettings, out_dir, calib
 
     Nothing is written when the input is bad (a :class:`FeedmixError` is raised first).
     """
+    _large_allocations_by_mmap()
     log = read_log(log_path)
     result = fuse(log, params, design, settings, calibrate=calibrate)
     prov = {"log": str(log_path), "design": design.name, "params": params.to_dict(),

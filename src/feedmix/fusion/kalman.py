@@ -35,9 +35,17 @@ How the fast path is fast
 * A scheduled model change is a step with the steady values of the new
   model (see :func:`steady_state` ); the covariance is then that model's
   fixed point, to the scheduling's accuracy.
-* Gaps.  After a gap of L samples the covariance, gain and smoother-gain
-  sequence depends only on L and the model (not on the data), so it is
-  computed once per (L, model) and replayed (:class:`GapCache`).
+* Gaps.  After a gap of L samples (every channel missing) entered from the
+  steady state, the covariance, gain and innovation-variance sequence until
+  the filter is steady again depends only on L and the model, not on the
+  data; so do the smoother gains and smoothed covariances from there back to
+  where the smoother is steady again.  Both are computed at the first gap of
+  each (L, model) and replayed at the others, where only the means are
+  computed (:class:`GapCache`); the replayed steps share the first gap's
+  stored covariances, so repeated gaps cost neither time nor memory.  Where a
+  later gap's log leaves the recorded pattern (another gap, a model change
+  during the re-convergence) the full recursion takes over from the stored
+  covariance of the step before.
 
 The reference path (:func:`reference_filter_smoother`) is filterpy's
 ``KalmanFilter.batch_filter`` and ``rts_smoother``, step by step in Python.
@@ -973,6 +981,13 @@ def _transform_bank(Ti, T, F, Q):
     return Fo, Qo
 
 
+def _grown(buf):
+    """``buf`` with twice its rows; the new ones are not touched (so they cost no memory until written)."""
+    out = np.empty((2 * buf.shape[0],) + buf.shape[1:], dtype=buf.dtype)
+    out[:buf.shape[0]] = buf
+    return out
+
+
 def _bank(a, n):
     a = np.asarray(a, dtype=float)
     return np.ascontiguousarray(a.reshape(-1, n, n))
@@ -1075,9 +1090,7 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
         k = _forward(model, z, sched, k, fw, ss, st, tol_run, tol_kn, update_first, gc)
         if k >= N:
             break
-        fw = fw._replace(Pbuf=np.concatenate([fw.Pbuf, np.empty_like(fw.Pbuf)]),
-                         Kbuf=np.concatenate([fw.Kbuf, np.empty_like(fw.Kbuf)]),
-                         Sbuf=np.concatenate([fw.Sbuf, np.empty_like(fw.Sbuf)]))
+        fw = fw._replace(Pbuf=_grown(fw.Pbuf), Kbuf=_grown(fw.Kbuf), Sbuf=_grown(fw.Sbuf))
     pairs_arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
     s = st[0]
     if not smooth:
@@ -1107,21 +1120,19 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
         k = _backward(model, sched, k, fw, ss, tol_run, tol_kn, Tc, srows, pairs_arr, sm, st, gc)
         if k < 0:
             break
-        sm = sm._replace(PSbuf=np.concatenate([sm.PSbuf, np.empty_like(sm.PSbuf)]))
+        sm = sm._replace(PSbuf=_grown(sm.PSbuf))
     fcov = np.zeros((0, 0))
     if functional is not None:
         rows = np.atleast_2d(np.asarray(functional.rows, dtype=float))
         cw = np.ascontiguousarray(rows @ T)
-        u = np.empty((N, len(cw)))
-        _rows_times(sm.xs, cw, u)
-        ut = np.ascontiguousarray(u.T)                  # (nw, N)
-        del u
-        alpha = np.empty_like(ut)
-        wts = np.broadcast_to(np.asarray(functional.weights, dtype=float), ut.shape)
-        for a in range(0, N, 131072):                   # in chunks: the slope's temporaries are (nw, chunk)
+        alpha = np.empty((len(cw), N))
+        wts = np.broadcast_to(np.asarray(functional.weights, dtype=float), alpha.shape)
+        u = np.empty((131072, len(cw)))
+        for a in range(0, N, 131072):                   # in chunks: u and the slope's temporaries are (nw, chunk)
             b = min(N, a + 131072)
-            alpha[:, a:b] = np.asarray(functional.slope(ut[:, a:b]), dtype=float) * wts[:, a:b]
-        del ut
+            _rows_times(sm.xs[a:b], cw, u[:b - a])
+            alpha[:, a:b] = np.asarray(functional.slope(np.ascontiguousarray(u[:b - a].T)), dtype=float) * wts[:, a:b]
+        del u
         fcov = np.zeros((len(rows), len(rows)))
         _functional_cov(sched, fw.slot, ss, sm, cw, alpha, fcov)
     if not return_filtered:
