@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from feedmix.fusion import FusionSettings
+from feedmix.fusion import FusionSettings, fuse
 from feedmix.fusion.inputs import prepare
 from feedmix.fusion.orchestrate import plan_segments
 from feedmix.fusion.synthetic import AccelNoise, synthetic_log
@@ -35,3 +35,20 @@ def test_gaps_neither_move_the_speed_track_nor_cut_load_segments():
     # the envelope's magnitude (the load) across the gaps: within 1 % of the complete log's
     env = gap.track.envelope / ref.track.envelope
     assert np.max(np.abs(env[19_000:41_300] - 1.0)) < 0.01
+
+
+def test_unbalance_does_not_ring_at_the_log_ends():
+    # Within half an envelope window (4 s) of the log's ends the window runs off the log and the envelope fell
+    # towards half its value; read as a load change it raised the unbalance random walk, and the fused amplitude
+    # rang by +-0.8 % with a 20 times wider interval over the first and last 8 s.
+    p = MixerParams()
+    log, truth = synthetic_log(p, "baseline", 120.0, sensor_height=H, seed=1)
+    res = fuse(log, p, "baseline", FusionSettings(sensor_height=H))
+    A, sd, t = res.unbalance_force, res.unbalance_force_std, res.t
+    ends = (t < 8.0) | (t > t[-1] - 8.0)
+    middle = (t > 20.0) & (t < t[-1] - 20.0)
+    # the ends as steady as the middle: within 0.1 % of the truth (the middle's error is 0.02 %), intervals
+    # within 1.5x of the middle's (a smoother's interval widens somewhat at the ends: less data on one side)
+    assert np.max(np.abs(A[ends] / truth["unbalance_force"] - 1.0)) < 1e-3
+    assert np.max(sd[ends]) < 1.5 * np.median(sd[middle])
+    assert np.all(np.abs(A - truth["unbalance_force"]) < 3.0 * sd)

@@ -96,7 +96,11 @@ def envelope(acc, rate, theta0, revs, omega_ref):
     Missing samples are interpolated.  Where the window touches a gap of at least
     :data:`SHORT_GAP` of its length the envelope is biased (the other vibration is missing
     from the window), so there it is bridged: its magnitude and unwrapped phase are
-    interpolated between the unbiased values on either side.
+    interpolated between the unbiased values on either side.  Within half a window of the
+    log's ends the window runs off the log and the envelope falls towards half its value:
+    there the values just inside are held (as the speed is, :func:`track_speed`); a falling
+    envelope read as a load change raised the unbalance random walk, and the fused unbalance
+    rang by +-0.8 % with a 20 times wider interval over the first and last 8 s.
     """
     x = spectrum._fill_gaps(acc)
     x = x - np.mean(x)
@@ -106,6 +110,7 @@ def envelope(acc, rate, theta0, revs, omega_ref):
     w /= w.sum()
     env = 2.0 * oaconvolve(x * np.exp(-1j * theta0), w, mode="same")
     bad = np.zeros(n, dtype=bool)
+    bad[:n_win // 2] = bad[n - n_win // 2:] = True
     for a, b in long_gaps(acc, SHORT_GAP * n_win):
         bad[max(0, a - n_win // 2):min(n, b + n_win // 2 + 1)] = True
     if bad.any() and not bad.all():
