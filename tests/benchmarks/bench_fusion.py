@@ -24,6 +24,7 @@ project's config ignores tests/benchmarks).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import subprocess
@@ -46,8 +47,8 @@ from feedmix.fusion.synthetic import AccelNoise, synthetic_log  # noqa: E402
 from feedmix.params import MixerParams  # noqa: E402
 
 
-def _fuse_command(log_path: Path, out: Path) -> tuple[float, float, int]:
-    """Wall time [s], peak RSS [MiB] and exit code of one `feedmix fuse` subprocess."""
+def _fuse_command(log_path: Path, out: Path) -> tuple[float, float, int, float]:
+    """Wall time [s], peak RSS [MiB], exit code and filter-smoother time [s] of one `feedmix fuse` subprocess."""
     cmd = [sys.executable, "-m", "feedmix.cli", "fuse", str(log_path), "--design", "baseline",
            "--sensor-height", "0.5", "--out", str(out)]
     t0 = time.perf_counter()
@@ -58,7 +59,11 @@ def _fuse_command(log_path: Path, out: Path) -> tuple[float, float, int]:
     res = subprocess.run([sys.executable, "-c", wrapper, *cmd], capture_output=True, text=True)
     wall = time.perf_counter() - t0
     peak_kb = int(res.stdout.strip().splitlines()[-1])
-    return wall, peak_kb / 1024.0, res.returncode
+    try:  # the filter and smoother's share, as the command timed it (fusion.json timing_s)
+        kernel = float(json.loads((out / "fusion.json").read_text())["timing_s"]["filter_smoother"])
+    except (OSError, KeyError, ValueError):
+        kernel = float("nan")
+    return wall, peak_kb / 1024.0, res.returncode, kernel
 
 
 def main(argv=None):
@@ -122,6 +127,9 @@ def main(argv=None):
     print(f"ratio filterpy / feedmix fuse: {ref_full / med:.1f}x (complete log), {ref_full / med_g:.1f}x (with gaps)"
           f"   [requirement >= 25x: {'met' if ref_full / med >= 25 else 'NOT met'}]")
     print(f"gaps cost: {med_g / med - 1:+.1%}   [requirement <= 20 %: {'met' if med_g / med <= 1.2 else 'NOT met'}]")
+    k, k_g = (statistics.median(r[3] for r in rr) for rr in (runs, runs_g))
+    print(f"of which the main filter and smoother (fusion.json timing_s.filter_smoother): median {k:.2f} s complete, "
+          f"{k_g:.2f} s with gaps ({k_g / k - 1:+.1%})")
     peak_c = max(r[1] for r in runs)
     peak_g = max(r[1] for r in runs_g)
     # ru_maxrss is in KiB: MiB here, and the requirement's 1.5 GB read strictly as 1.5e9 bytes (1430 MiB)
