@@ -61,11 +61,12 @@ class WearParams(ParamSet):
         lo=0.0, lo_open=True, plausible=(2000.0, 3500.0),
         description="tyre life in operating hours without auger excitation (background wear)")
     L_bg_km: float = _param(
-        40000.0, "km",
-        "assumed: a 385/65 R22.5 trailer tyre runs of order 100 000 km on roads (tyre makers' mileage "
-        "figures; no standard gives it); yard and feed-alley driving with tight turns on concrete wears it "
-        "several times faster, so a band of 20 000-80 000 km around its log-midpoint (docs/fleet.md)",
-        lo=0.0, lo_open=True, assumed=True, plausible=(20000.0, 80000.0),
+        13500.0, "km",
+        "assumed: the per-hour background life L_bg = 3000 h expressed per distance at the default working "
+        "day's 4.5 km per operating hour (no standard or measurement gives a trailer tyre's life on a feed "
+        "yard); the band spans the tractor-tyre band (2000-3500 h) at 2.5-11 km/h, log-uniform because its "
+        "ends differ eightfold (docs/fleet.md)",
+        lo=0.0, lo_open=True, assumed=True, plausible=(5000.0, 40000.0),
         description="tyre life in km driven without auger excitation (background wear per distance)")
     tread_depth: float = _param(
         0.016, "m", "assumed: new tread depth of a 385/65 R22.5 trailer tyre, common on mixer wagons (14-18 mm)",
@@ -84,8 +85,10 @@ class WearParams(ParamSet):
         1.0, "1", "energy (Archard-type) wear: n = 1; other values only for the sensitivity study (assumed band)",
         lo=0.1, hi=3.0, plausible=(0.8, 1.5), description="wear-law exponent n, rate proportional to P^n")
     p_ref: float = _param(
-        1000.0, "W", "assumed normalisation of the power law (no effect when n = 1)", lo=0.0, lo_open=True,
-        assumed=True, description="reference slip power of the wear law")
+        0.0, "W", "0 = from the data: the baseline design's mean slip power per tyre on the studied day, so that "
+        "k_a keeps its meaning at the baseline's power and the gain does not hang on a normalisation (no effect "
+        "when n = 1); a power > 0 fixes it", lo=0.0,
+        description="reference slip power of the wear law (0: the baseline's mean slip power)")
 
 
 def tread_area(w: WearParams) -> float:
