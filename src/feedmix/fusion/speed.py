@@ -69,16 +69,56 @@ def moving_mean(x, n):
     return (c[n:] - c[:-n]) / n
 
 
+#: Gaps of at least this fraction of the envelope's window are bridged (:func:`envelope`); shorter ones are
+#: filled by interpolation.  A line drawn across h samples leaves out h samples of the other vibration (the
+#: angular mode at 3.1 Hz is 8x the auger line on the simulated mixer), which leaks into the envelope and its
+#: phase: a 1 s gap in an 8 s window dipped the envelope by 9 % and swung the speed by 14 %; one sample in
+#: a hundredth of the window does not move them measurably.
+SHORT_GAP = 0.01
+
+
+def long_gaps(acc, min_len) -> list[tuple[int, int]]:
+    """``(start, end)`` of the runs of NaN in ``acc`` at least ``min_len`` samples long."""
+    miss = ~np.isfinite(np.asarray(acc, dtype=float))
+    if not miss.any():
+        return []
+    d = np.diff(np.concatenate([[0], miss.astype(np.int8), [0]]))
+    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)) if b - a >= min_len]
+
+
+def _window(revs, omega_ref, rate, n):
+    return min(n, max(8, int(round(revs * 2 * math.pi / omega_ref * rate))))
+
+
 def envelope(acc, rate, theta0, revs, omega_ref):
-    """Complex envelope of ``acc`` demodulated by the phase ``theta0`` [rad], Hann low-pass of ``revs`` revolutions."""
+    """Complex envelope of ``acc`` demodulated by the phase ``theta0`` [rad], Hann low-pass of ``revs`` revolutions.
+
+    Missing samples are interpolated.  Where the window touches a gap of at least
+    :data:`SHORT_GAP` of its length the envelope is biased (the other vibration is missing
+    from the window), so there it is bridged: its magnitude and unwrapped phase are
+    interpolated between the unbiased values on either side.  Within half a window of the
+    log's ends the window runs off the log and the envelope falls towards half its value:
+    there the values just inside are held (as the speed is, :func:`track_speed`); a falling
+    envelope read as a load change raised the unbalance random walk, and the fused unbalance
+    rang by +-0.8 % with a 20 times wider interval over the first and last 8 s.
+    """
     x = spectrum._fill_gaps(acc)
     x = x - np.mean(x)
-    n_win = max(8, int(round(revs * 2 * math.pi / omega_ref * rate)))
-    n_win = min(n_win, len(x))
+    n = len(x)
+    n_win = _window(revs, omega_ref, rate, n)
     w = np.hanning(n_win)
     w /= w.sum()
-    bb = x * np.exp(-1j * theta0)
-    return 2.0 * oaconvolve(bb, w, mode="same"), float(np.sqrt(np.sum(w * w)))
+    env = 2.0 * oaconvolve(x * np.exp(-1j * theta0), w, mode="same")
+    bad = np.zeros(n, dtype=bool)
+    bad[:n_win // 2] = bad[n - n_win // 2:] = True
+    for a, b in long_gaps(acc, SHORT_GAP * n_win):
+        bad[max(0, a - n_win // 2):min(n, b + n_win // 2 + 1)] = True
+    if bad.any() and not bad.all():
+        idx = np.arange(n)
+        mag = np.interp(idx[bad], idx[~bad], np.abs(env[~bad]))
+        ph = np.unwrap(np.angle(env))
+        env[bad] = mag * np.exp(1j * np.interp(idx[bad], idx[~bad], ph[~bad]))
+    return env, float(np.sqrt(np.sum(w * w)))
 
 
 def line_presence(env_abs, noise_std, env_gain, fraction=0.2, snr=8.0):
@@ -162,6 +202,10 @@ def track_speed(acc, rate, omega_nominal, band, exclude=(), window=60.0, revs=4.
     edges = np.flatnonzero(np.diff(on.astype(np.int8))) + 1
     for e in [0, n, *edges.tolist()]:
         trusted[max(0, e - half):min(n, e + half)] = False
+    # and of long gaps, beyond the stretch the envelope bridges (half a window either side, see envelope)
+    n_win = _window(revs, med0, rate, n)
+    for a, b in long_gaps(acc, SHORT_GAP * n_win):
+        trusted[max(0, a - half - n_win // 2):min(n, b + half + n_win // 2)] = False
     if np.any(trusted):
         idx = np.arange(n)
         w = np.interp(idx, idx[trusted], w[trusted])
