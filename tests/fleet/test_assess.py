@@ -69,14 +69,18 @@ def test_tread_readings_narrow_the_answer(result):
 
 
 def test_intervals_narrow_as_machines_are_added(twin, study, fused, result):
-    few = _assess(twin, study, fused, 4).summary
-    many = result.summary
-    ratio = {s: np.log(x["fit"]["k_a_posterior"]["p95"] / x["fit"]["k_a_posterior"]["p05"]) for s, x in
-             (("few", few), ("many", many))}
-    assert ratio["many"] < ratio["few"]
-    width = {s: x["fit"]["L_bg_posterior"]["p95"] - x["fit"]["L_bg_posterior"]["p05"] for s, x in
-             (("few", few), ("many", many))}
-    assert width["many"] < width["few"]
+    """What the readings measure narrows with machines: k_a c (k_a alone keeps the spread of the parameter factor
+    c, which more machines cannot remove), the background life and the fleet's gain."""
+    few, many = _assess(twin, study, fused, 4), result
+
+    def width(res):
+        p = res.posterior
+        kc = np.log(p["k_a"] * p["c"])
+        return (np.percentile(kc, 95) - np.percentile(kc, 5), np.percentile(p["L_bg"], 95) - np.percentile(p["L_bg"], 5),
+                np.percentile(p["gain"], 95) - np.percentile(p["gain"], 5))
+
+    w4, w12 = width(few), width(many)
+    assert all(b < a for a, b in zip(w4, w12)), (w4, w12)
 
 
 def test_measured_duty_cycles_and_remaining_lives(twin, result):

@@ -89,9 +89,9 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
         design = "baseline" if i % 2 == 0 else "two-way"
         mass = float(rng.uniform(3000.0, 4400.0))
         omega = float(rng.uniform(2.8, 3.5))
-        per_day = float(rng.uniform(2.0, 5.0))          # operating hours a day
+        per_day = float(rng.uniform(2.0, 4.0))          # operating hours a day
         share = float(rng.uniform(0.4, 0.8))            # auger hours per operating hour
-        kmh = float(rng.uniform(2.0, 8.0))              # km per operating hour
+        kmh = float(rng.uniform(1.5, 5.0))              # km per operating hour (the default day: 4.5)
         log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m), design,
                                      log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i)
         logs[name] = log
@@ -113,6 +113,8 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
                               "auger_hours": round(a, 2), "km": round(k, 1)})
             for wheel, tyre in ((0, "left"), (1, "right")):
                 depth = d0[wheel] - k_a * MM3 * slip[wheel] * aug / area - usable / L_bg_km * km
+                if depth < wear.tread_depth - usable:  # worn to the replacement depth: replaced, no more readings
+                    continue
                 trows.append({"machine": name, "tyre": tyre, "date": date, "hours": round(hours, 1),
                               "depth_mm": round((depth + rng.normal(0.0, depth_error)) * 1e3, 1)})
         truth_m[name] = {"design": design, "mass": mass, "omega": omega, "slip_per_auger_hour": slip.tolist(),
