@@ -226,7 +226,9 @@ def headline_section(run: Run, fig: _Figures) -> Section:
                      f"{num(cal.get('L_bg_hours', ws['params']['wear']['L_bg']))} h (dk_a/dL_bg = {num(cal['dk_a_dL_bg'], 2)} mm³/J "
                      f"per h).{example}"))
     else:
-        rows.append(("Gain with the calibrated k_a", "not calibrated", "the run's definition names no tread-depth CSV"))
+        rows.append(("Gain with the calibrated k_a", "not calibrated",
+                     "the fleet's tread readings calibrate the wear law in the ladder above; no single-design "
+                     "tread CSV" if run.fleet_summary else "the run's definition names no tread-depth CSV"))
     if run.fleet_summary:  # the evidence ladder first (its first rung is the Monte Carlo's row)
         rows = fleet_report.ladder_rows(g, run.fleet_summary) + rows[1:]
     top = g["largest_swing"]
@@ -243,6 +245,13 @@ def headline_section(run: Run, fig: _Figures) -> Section:
              f"shows which parameter moves G most: {top['parameter']} ({pct(top['gain_low'])} to "
              f"{pct(top['gain_high'])} over its band)."),
     ]
+    if run.fleet_summary:
+        top = fleet_report.ladder(g, run.fleet_summary)[-1]
+        blocks.append(Para(f"**Field evidence.** With {top[0][2:]} of {run.fleet_summary['machines']} machines the "
+                           f"fleet's gain is {pct(top[1]['median'])} ({pct(top[1]['p05'])} to {pct(top[1]['p95'])}), "
+                           f"against {pct(g['median'])} ({pct(g['p05'])} to {pct(g['p95'])}) from the model and "
+                           "assumptions alone: the measurements, not the assumed abradability, set this answer "
+                           "(section 'Field evidence: the fleet').", "note"))
     if inside:
         blocks.append(Para("The paper's band lies inside the 5-95 % interval: the claim is consistent with the model, "
                            "but so are gains several times smaller or larger. The model does not confirm the "

@@ -97,17 +97,16 @@ def fleet_section(fs: dict, machines, tyres, posterior, gmap, gain_summary: dict
                       "posterior samples as dots (k_a c)" + ("" if not fit or fit["separated"] else
                                                              ", and the line the readings measure (dashed)") + ".",
                       "Map of the fleet gain over k_a and L_bg"))
-    mcols = ["machine", "design", "logs", "mean_omega", "mean_mixture_mass", "slip_per_auger_hour", "auger_share",
-             "km_per_hour", "hours_per_day", "life_hours", "gain", "gain_p05", "gain_p95"]
-    mrows = [[str(r["machine"]), str(r["design"]), f"{int(r['logs'])}", f"{r['mean_omega']:.2f}",
-              f"{r['mean_mixture_mass']:,.0f}", f"{r['slip_per_auger_hour'] / 1e6:.2f}", f"{r['auger_share']:.2f}",
-              f"{r['km_per_hour']:.1f}", f"{r['hours_per_day']:.1f}", f"{r['life_hours']:,.0f}", _pct(r["gain"]),
-              _pct(r["gain_p05"]), _pct(r["gain_p95"])] for _, r in machines.iterrows()]
-    blocks.append(Table(["machine", "design", "logs", "ω [rad/s]", "mixture [kg]", "slip [MJ/auger h]",
-                         "auger share", "km/h", "h/day", "life [h]", "retrofit G", "G 5 %", "G 95 %"], mrows,
+    mrows = [[str(r["machine"]), str(r["design"]), f"{r['mean_omega']:.2f}", f"{r['mean_mixture_mass']:,.0f}",
+              f"{r['slip_per_auger_hour'] / 1e6:.2f}", f"{r['auger_share']:.2f}", f"{r['km_per_hour']:.1f}",
+              f"{r['hours_per_day']:.1f}", f"{r['life_hours']:,.0f}", _pct(r["gain"]),
+              f"{_pct(r['gain_p05'])} to {_pct(r['gain_p95'])}"] for _, r in machines.iterrows()]
+    blocks.append(Table(["machine", "design", "ω [rad/s]", "mixture [kg]", "slip [MJ/auger h]", "auger share",
+                         "km/h", "h/day", "life [h]", "retrofit G", "G 5-95 %"], mrows,
                         "Per machine: measured duty cycle, slip energy per auger hour (filter's model), tyre life on "
                         "its own design (first-wearing tyre, median) and the gain of the two-way over the baseline "
-                        "at its duty cycle", set(range(2, len(mcols))), small=True))
+                        "at its duty cycle (logs per machine and the sources of each rate: datasets/fleet_machines)",
+                        set(range(2, 10)), small=True))
     if tyres is not None and len(tyres):
         trows = [[str(r["machine"]), str(r["tyre"]), str(r["last_reading"]), f"{r['depth_last_mm']:.1f}",
                   f"{r['depth_fitted_mm']:.2f}", f"{r['remaining_hours']:,.0f}",
