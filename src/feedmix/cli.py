@@ -350,12 +350,14 @@ def pipeline_list():
 
     from .config import bundled_definitions
 
-    for name, path in bundled_definitions().items():
+    defs = bundled_definitions()
+    width = max((len(n) for n in defs), default=0) + 1
+    for name, path in defs.items():
         try:
             desc = tomllib.loads(path.read_text(encoding="utf-8")).get("pipeline", {}).get("description", "")
         except (OSError, tomllib.TOMLDecodeError):
             desc = ""
-        click.echo(f"{name:<14s} {desc or 'the default study: the paper mixer on a typical feeding day'}")
+        click.echo(f"{name:<{width}s} {desc or 'the default study: the paper mixer on a typical feeding day'}")
 
 
 @pipeline.command("status", short_help="Say which stages are out of date, and why.")
