@@ -497,8 +497,10 @@ def read_with_base(path: Path, seen=()) -> dict:
     if not base_path.is_file():
         raise ConfigError(f"{path}: pipeline.base = {base!r}: file not found (looked at {base_path})")
     # the base's relative paths are relative to the base's folder: re-express them from this file's folder
+    # (from the resolved folder: a definition reached through a linked folder, as the bundled copies in a
+    # source checkout are, opens its relative paths from the link's target)
     base_raw = map_paths(read_with_base(base_path, (*seen, path.resolve())),
-                         lambda p: relative_path(base_path.parent / p, path.parent))
+                         lambda p: relative_path(base_path.parent / p, path.resolve().parent))
     merged = merge_tables(base_raw, raw)
     merged["pipeline"].pop("base", None)
     return merged

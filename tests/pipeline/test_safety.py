@@ -677,6 +677,18 @@ def test_definition_toml_round_trips():
     assert tomllib.loads(dump_toml(hostile)) == hostile
 
 
+def test_every_bundled_definition_validates_by_name(tmp_path, monkeypatch):
+    """`--config NAME` from any folder: a variant's base and data are found also when the bundled folder is a
+    link (as in a source checkout), where its relative paths were once re-expressed from the link."""
+    from feedmix.config import bundled_definitions, find_definition, load_config
+
+    monkeypatch.chdir(tmp_path)
+    names = list(bundled_definitions())
+    assert {"default", "sine", "tyre", "coupled", "fleet-example", "calibration-example"} <= set(names)
+    for name in names:
+        load_config(find_definition(name))
+
+
 # ------------------------------------------------------------------------------------- messages
 
 def test_ingest_stage_error_keeps_line_column_and_path(project, tmp_path):
