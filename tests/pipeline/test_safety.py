@@ -608,13 +608,13 @@ def test_cache_does_not_depend_on_the_working_folder_or_the_project_location(don
     code, lines = cli("pipeline", "status", "--config", project / "pipelines" / "default.toml", "--out", out,
                       *sum((["-S", s] for s in SMALL), []))
     assert code == 0 and all("up to date" in line or "skipped: no [fleet]" in line for line in lines[1:]), lines
-    assert sum("up to date" in line for line in lines) == 6, lines
+    assert sum("up to date" in line for line in lines) == len(STAGE_NAMES) - 2, lines  # all but the fleet's
     moved = tmp_path_factory.mktemp("moved") / "project"
     shutil.move(project, moved)  # and the whole project moved
     code, lines = cli("pipeline", "status", "--config", moved / "pipelines" / "default.toml", "--out",
                       moved / "run", *sum((["-S", s] for s in SMALL), []))
     assert code == 0 and all("up to date" in line or "skipped: no [fleet]" in line for line in lines[1:]), lines
-    assert sum("up to date" in line for line in lines) == 6, lines
+    assert sum("up to date" in line for line in lines) == len(STAGE_NAMES) - 2, lines  # all but the fleet's
 
 
 def test_status_exit_code_and_missing_sensors(done):
