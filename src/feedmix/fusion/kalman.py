@@ -571,6 +571,22 @@ def _forward(model, z, schedule, k0, fw, ss, st, tol, tol_known, update_first, g
 
 
 @numba.njit(cache=True)
+def _rts_mean(F, G, xf, xs, k, d):
+    """The RTS smoother's mean step, x_s[k] = x_f[k] + G (x_s[k+1] - F x_f[k]) (Rauch, Tung & Striebel 1965)."""
+    n = F.shape[0]
+    for i in range(n):                          # d = x_s[k+1] - F x_f[k]
+        acc = 0.0
+        for j in range(n):
+            acc += F[i, j] * xf[k, j]
+        d[i] = xs[k + 1, i] - acc
+    for i in range(n):                          # x_s = x_f + G d
+        acc = xf[k, i]
+        for j in range(n):
+            acc += G[i, j] * d[j]
+        xs[k, i] = acc
+
+
+@numba.njit(cache=True)
 def _scaled_gain(Pf, F, Pp):
     """G = Pf F' Pp^-1, by a Cholesky solve on the diagonally scaled Pp (its entries span many decades).
 
@@ -752,16 +768,7 @@ def _backward(model, schedule, k_start, fw, ss, tol, tol_known, T, srows, pairs,
                 if _in_gap_region(gc, e, s.b_rep_k0, k, slot, schedule):
                     F = F_all[be]
                     G = sm.Gbuf[slot[k]] if slot[k] >= 0 else ss.G[be]
-                    for i in range(n):                  # d = x_s[k+1] - F x_f[k]
-                        acc = 0.0
-                        for jj in range(n):
-                            acc += F[i, jj] * xf[k, jj]
-                        d[i] = xs[k + 1, i] - acc
-                    for i in range(n):                  # x_s = x_f + G d
-                        acc = xf[k, i]
-                        for jj in range(n):
-                            acc += G[i, jj] * d[jj]
-                        xs[k, i] = acc
+                    _rts_mean(F, G, xf, xs, k, d)
                     sm.bslot[k] = sm.bslot[kt]
                     for i in range(sm.std.shape[1]):
                         sm.std[k, i] = sm.std[kt, i]
@@ -808,16 +815,7 @@ def _backward(model, schedule, k_start, fw, ss, tol, tol_known, T, srows, pairs,
                 G = _scaled_gain(Pf, F, Pp)            # G = P F' Pp^-1
                 if slot[k] >= 0:
                     sm.Gbuf[slot[k]] = G
-            for i in range(n):                          # d = x_s[k+1] - F x_f[k]
-                acc = 0.0
-                for j in range(n):
-                    acc += F[i, j] * xf[k, j]
-                d[i] = xs[k + 1, i] - acc
-            for i in range(n):                          # x_s = x_f + G d
-                acc = xf[k, i]
-                for j in range(n):
-                    acc += G[i, j] * d[j]
-                xs[k, i] = acc
+            _rts_mean(F, G, xf, xs, k, d)
             if steady_switch:
                 s.b_model = bk
                 s.b_exact = 1
