@@ -42,6 +42,26 @@ def load_cycle(path) -> DutyCycle:
     return cycle_from_mapping(data["duty_cycle"], str(path))
 
 
+def csv_lines(path, max_bytes: int | None = None) -> tuple[list[tuple[int, str]], list[str]]:
+    """A commented CSV's data lines ``(line number, text)`` (blank and ``#`` lines left out) and its comments.
+
+    Refuses, naming the file: a missing file, one that is not UTF-8 text, and one above ``max_bytes``.
+    """
+    path = Path(path)
+    try:
+        if max_bytes is not None and path.stat().st_size > max_bytes:
+            raise InputFileError(path, f"{path.stat().st_size / 2**20:.0f} MB; a table may have at most "
+                                       f"{max_bytes // 2**20} MB")
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputFileError(path, "file not found") from None
+    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
+        raise InputFileError(path, f"cannot be read as a text CSV: {exc}") from None
+    raw = text.splitlines()
+    comments = [ln for ln in raw if ln.lstrip().startswith("#")]
+    return [(i, ln) for i, ln in enumerate(raw, start=1) if ln.strip() and not ln.lstrip().startswith("#")], comments
+
+
 def read_tread_csv(path) -> TreadData:
     """Read and check a tread-depth CSV (see module docstring).
 
@@ -50,13 +70,7 @@ def read_tread_csv(path) -> TreadData:
     grows with use, fewer than two measurements of a tyre.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputFileError(path, "file not found") from None
-    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
-        raise InputFileError(path, f"cannot be read as a text CSV: {exc}") from None
-    lines = [(i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith("#")]
+    lines, comments = csv_lines(path)
     if not lines:
         raise InputFileError(path, "no header and no data; expected columns tyre,hours,depth_mm")
     header_line, header = lines[0]
@@ -100,6 +114,5 @@ def read_tread_csv(path) -> TreadData:
     few = [t for t, c in counts.items() if c < 2]
     if few:
         raise InputFileError(path, f"tyre {few[0]!r} has one measurement; a wear line needs at least two")
-    example = any(word in ln.lower() for ln in text.splitlines() if ln.lstrip().startswith("#")
-                  for word in EXAMPLE_WORDS)
+    example = any(word in ln.lower() for ln in comments for word in EXAMPLE_WORDS)
     return TreadData(tyres, np.asarray(hours), np.asarray(depth), where, str(path), example)

@@ -44,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from . import wear as wm
+from .bands import DURATION_SPREAD  # relative spread of each phase duration (assumed: +-30 %)
 from .designs import DESIGNS, Design, get_design, net_unbalance
 from .dutycycle import DayResult, DutyCycle, day_slip_energy, phase_contact, phase_mean_power, phase_params
 from .errors import SimulationError
@@ -53,7 +54,6 @@ from .wear import WearParams
 #: The paper's claim: the two-way auger makes the tyres last 16-20 % longer (Abstract, Conclusions 3).
 PAPER_CLAIM = (0.16, 0.20)
 
-from .bands import DURATION_SPREAD  # noqa: E402  relative spread of each phase duration (assumed: +-30 %)
 
 #: Window of the paper's simulation from rest [s] and its sample rate [Hz] (the time axis of Fig. 3, 4, 6, 7).
 PAPER_SERIES = (20.0, 100.0)

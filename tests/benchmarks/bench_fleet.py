@@ -98,8 +98,6 @@ def main(argv=None):
         usage = read_usage(cfg.resolve(cfg.fleet["usage"]), machines)
         t_fit, _ = median_time(lambda: assess_fleet(study, machines, fused, tread, usage, n_samples=1000), 3)
         res = assess_fleet(study, machines, fused, tread, usage, n_samples=1000)
-        from feedmix.fleet.answer import MachineInputs  # noqa: F401  (the inputs are built inside assess_fleet)
-
         w = study.wear
         per_point = fit_reference(
             exposures(tread, {m: {"v": [r["slip_per_auger_hour"]] * 2} for m, r in

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .wearfit import MM3
+from .wearfit import MM3, _stats
 
 
 @dataclass
@@ -84,15 +84,6 @@ def wear_rates(m: MachineInputs, design: str, samples: pd.DataFrame, area: float
     per = m.km_per_hour if mode == "distance" else 1.0
     bg = (usable / samples["L_bg"].to_numpy(float) * per)[:, None]
     return mix + bg
-
-
-def _stats(x) -> dict:
-    x = np.asarray(x, float)
-    x = x[np.isfinite(x)]
-    if len(x) == 0:
-        return {"median": math.nan, "p05": math.nan, "p95": math.nan}
-    lo, med, hi = np.percentile(x, [5, 50, 95])
-    return {"median": float(med), "p05": float(lo), "p95": float(hi)}
 
 
 def fleet_gain_samples(machines: list[MachineInputs], samples: pd.DataFrame, baseline: str, improved: str,

@@ -30,6 +30,7 @@ import pandas as pd
 from ..calibration import EXAMPLE_WORDS
 from ..designs import name_problem
 from ..errors import InputFileError
+from ..iotools import csv_lines
 
 #: Largest fleet table read [bytes] (a million readings is about 40 MB).
 MAX_TABLE_BYTES = 200 * 2**20
@@ -79,19 +80,7 @@ def read_table(path, columns: dict, optional: dict | None = None) -> pd.DataFram
     """
     path = Path(path)
     optional = optional or {}
-    try:
-        size = path.stat().st_size
-        if size > MAX_TABLE_BYTES:
-            raise InputFileError(path, f"{size / 2**20:.0f} MB; a fleet table may have at most "
-                                       f"{MAX_TABLE_BYTES // 2**20} MB")
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputFileError(path, "file not found") from None
-    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
-        raise InputFileError(path, f"cannot be read as a text CSV: {exc}") from None
-    raw_lines = text.splitlines()
-    comments = [ln for ln in raw_lines if ln.lstrip().startswith("#")]
-    lines = [(i, ln) for i, ln in enumerate(raw_lines, start=1) if ln.strip() and not ln.lstrip().startswith("#")]
+    lines, comments = csv_lines(path, MAX_TABLE_BYTES)
     expected = ",".join([*columns, *optional])
     if not lines:
         raise InputFileError(path, f"no header and no data; expected columns {expected}")

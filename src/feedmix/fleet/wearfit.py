@@ -249,5 +249,10 @@ def _rss_min(st) -> float:
 
 
 def _stats(x) -> dict:
-    lo, med, hi = np.percentile(np.asarray(x, float), [5, 50, 95])
+    """Median and 5-95 % interval of the finite values of ``x`` (NaN when there are none)."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    if len(x) == 0:
+        return {"median": math.nan, "p05": math.nan, "p95": math.nan}
+    lo, med, hi = np.percentile(x, [5, 50, 95])
     return {"median": float(med), "p05": float(lo), "p95": float(hi)}

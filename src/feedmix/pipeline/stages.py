@@ -393,11 +393,12 @@ def _fleet_tables(cfg):
     return machines, tread, usage
 
 
-def fleet_log_files(cfg) -> dict:
-    """``{machine: [log files]}`` of the fleet's logs folder."""
+def fleet_log_files(cfg, machines=None) -> dict:
+    """``{machine: [log files]}`` of the fleet's logs folder (``machines``: the machines table, read when omitted)."""
     from ..fleet.tables import machine_logs, read_machines
 
-    machines = read_machines(cfg.resolve(cfg.fleet["machines"]), cfg.designs)
+    if machines is None:
+        machines = read_machines(cfg.resolve(cfg.fleet["machines"]), cfg.designs)
     return machine_logs(cfg.resolve(cfg.fleet["logs"]), machines)
 
 
@@ -429,7 +430,7 @@ def fleet_fuse_node(cfg, inputs, ctx: Context) -> dict:
     from ..fleet.tables import read_machines
 
     machines = read_machines(cfg.resolve(cfg.fleet["machines"]), cfg.designs)
-    files = fleet_log_files(cfg)
+    files = fleet_log_files(cfg, machines)
     s = cfg.sensors
     mapping = cfg.resolve(s["mapping"]) if s["mapping"] else None
     axes = [s["axis"]] if s["axis"] else []
