@@ -6,6 +6,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..datasets import atomic_path, jsonable, to_table
@@ -17,6 +18,10 @@ from .settings import FusionSettings
 
 #: Rows per Parquet row group of fusion.parquet (the project's datasets use 256 000).
 ROW_GROUP = 256_000
+#: Columns of fusion.parquet written with dictionary encoding (few distinct values).  The float columns are
+#: not: on their distinct values a dictionary saves nothing (an 8 h log's file was 418 MiB with it, 363 MiB
+#: without) and cost 2.7 s of the 4.4 s its writing took.
+DICTIONARY_COLUMNS = ("segment", "auger_on")
 
 
 def read_log(path) -> pd.DataFrame:
@@ -35,23 +40,22 @@ def read_log(path) -> pd.DataFrame:
 
 def write_outputs(result: FusionResult, out_dir, provenance: dict | None = None):
     """Write ``fusion.parquet`` and ``fusion.json`` into ``out_dir`` (atomically); return their paths."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     out_dir = Path(out_dir)
     prov = {"stage": "fusion", **(provenance or {})}
     pq_path = out_dir / "fusion.parquet"
-    # row group by row group: an 8 h log's frame would hold 0.6 GB at once
+    # the schema (units, provenance, pandas metadata) from the first row; the row groups straight from the
+    # result's arrays, one at a time: an 8 h log's frame would hold 0.6 GB at once, and a DataFrame per row
+    # group cost 1.3 s of copies there
+    schema = to_table(result.to_pandas(0, 1), COLUMNS, prov).schema
     with atomic_path(pq_path, ".parquet") as tmp:
-        writer = None
-        try:
+        with pq.ParquetWriter(tmp, schema, compression="zstd", use_dictionary=list(DICTIONARY_COLUMNS)) as writer:
             for a in range(0, max(len(result.t), 1), ROW_GROUP):
-                table = to_table(result.to_pandas(a, a + ROW_GROUP), COLUMNS, prov)
-                if writer is None:
-                    writer = pq.ParquetWriter(tmp, table.schema, compression="zstd")
-                writer.write_table(table.cast(writer.schema))
-        finally:
-            if writer is not None:
-                writer.close()
+                cols = result.columns(a, a + ROW_GROUP)
+                writer.write_table(pa.Table.from_arrays([pa.array(np.ascontiguousarray(cols[f.name]), type=f.type)
+                                                         for f in schema], schema=schema))
     js_path = out_dir / "fusion.json"
     with atomic_path(js_path, ".json") as tmp:
         tmp.write_text(json.dumps({**result.summary, "provenance": prov}, indent=2, default=jsonable))

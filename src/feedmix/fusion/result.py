@@ -76,6 +76,10 @@ class FusionResult:
 
     def to_pandas(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
         """One row per sample (rows ``start:stop``) with the columns of :data:`COLUMNS` (SI units)."""
+        return pd.DataFrame(self.columns(start, stop))[list(COLUMNS)]
+
+    def columns(self, start: int = 0, stop: int | None = None) -> dict:
+        """The columns of :data:`COLUMNS` over rows ``start:stop`` as NumPy arrays (views where possible)."""
         sl = slice(start, stop)
         t = self.t[sl]
         n = len(t)
@@ -94,4 +98,4 @@ class FusionResult:
         data["segment"] = (np.zeros(n, dtype=np.int32) if self.segment is None
                            else self.segment[sl].astype(np.int32))
         data["auger_on"] = np.ones(n, dtype=bool) if self.auger_on is None else self.auger_on[sl].astype(bool)
-        return pd.DataFrame(data)[list(COLUMNS)]
+        return {name: data[name] for name in COLUMNS}
