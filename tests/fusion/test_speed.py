@@ -5,6 +5,7 @@ import numpy as np
 from feedmix.fusion import FusionSettings, fuse
 from feedmix.fusion.inputs import prepare
 from feedmix.fusion.orchestrate import plan_segments
+from feedmix.fusion.speed import convolve_same
 from feedmix.fusion.synthetic import AccelNoise, synthetic_log
 from feedmix.params import MixerParams
 
@@ -52,3 +53,17 @@ def test_unbalance_does_not_ring_at_the_log_ends():
     assert np.max(np.abs(A[ends] / truth["unbalance_force"] - 1.0)) < 1e-3
     assert np.max(sd[ends]) < 1.5 * np.median(sd[middle])
     assert np.all(np.abs(A - truth["unbalance_force"]) < 3.0 * sd)
+
+
+def test_convolve_same_is_the_direct_convolution():
+    # The envelope's low-pass by overlap-add against numpy's direct sum, for logs shorter than one block, a few
+    # blocks, and a kernel as long as the log; complex input as the demodulated acceleration is.  Tolerance
+    # 1e-12 of the largest output: FFT rounding is about n_fft * 1e-16.
+    rng = np.random.default_rng(7)
+    for n, L in [(5, 3), (700, 801), (9_000, 801), (20_001, 33), (801, 801)]:
+        x = rng.normal(size=n) + 1j * rng.normal(size=n)
+        w = np.hanning(L)
+        got = convolve_same(x, w)
+        ref = np.convolve(x, w, mode="full")[(L - 1) // 2:(L - 1) // 2 + n]
+        assert got.shape == (n,)
+        assert np.max(np.abs(got - ref)) < 1e-12 * np.max(np.abs(ref))

@@ -179,7 +179,10 @@ class PreparedLog:
     def stretch(self, a: int, b: int, settings: FusionSettings) -> "PreparedLog":
         """Samples ``a:b`` as a prepared log of their own, with their own noise estimate."""
         z = self.z[a:b]
-        R_std, how = measurement_noise(z, self.t[a:b], self.rate, self.channels, settings)
+        if a == 0 and b >= len(self.z):  # all of it: its noise estimate is this one's (the same samples)
+            R_std, how = np.sqrt(self.R), list(self.noise_source)
+        else:
+            R_std, how = measurement_noise(z, self.t[a:b], self.rate, self.channels, settings)
         if np.any(~(R_std > 0)):
             R_std, how = np.sqrt(self.R), list(self.noise_source)
         tr = self.track

@@ -19,7 +19,6 @@ import math
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-from scipy.signal import welch
 
 
 def _dtft_power(x, w, t):
@@ -124,6 +123,56 @@ def track_auger_speed(acc, rate, band, exclude=(), window=60.0, step=None, refin
     return centres, speeds
 
 
+def _median_bias(n: int) -> float:
+    """Bias of the median of ``n`` chi-squared (2 dof) periodogram values against their mean.
+
+    ``1 + sum_{i=1}^{(n-1)//2} (1/(2i+1) - 1/(2i))`` (Allen et al., "FINDCHIRP", Phys. Rev. D 85,
+    122006, 2012, appendix B; the correction scipy.signal.welch applies for ``average="median"``).
+    """
+    i = np.arange(1, (n - 1) // 2 + 1, dtype=float)
+    return float(1.0 + np.sum(1.0 / (2.0 * i + 1.0) - 1.0 / (2.0 * i)))
+
+
+#: Segments per FFT batch of :func:`median_psd` (a batch holds 256 x this many floats).
+_PSD_BATCH = 16384
+
+
+def median_psd(x, rate, nperseg, bins):
+    """Welch's one-sided PSD [unit^2 Hz^-1] at the FFT ``bins`` of ``x``, the median over its segments.
+
+    Segments of ``nperseg`` samples overlapping by ``nperseg // 2``, each detrended by its mean and
+    tapered by the periodic Hann window; the density is ``2 |X_k|^2 / (rate sum w^2)``
+    (Welch, IEEE Trans. Audio Electroacoust. 15(2), 1967) and the median over the
+    segments is divided by :func:`_median_bias`.  The same as ``scipy.signal.welch(x, rate,
+    nperseg=nperseg, average="median")[1][bins]`` for bins other than 0 and Nyquist, without
+    a Python loop over the segments.
+
+    Parameters
+    ----------
+    x : ndarray
+        Samples, NaN-free, at least ``nperseg`` of them.
+    rate : float
+        Sample rate [Hz].
+    nperseg : int
+        Segment length [samples].
+    bins : ndarray of int
+        FFT bins wanted (``0 < bin < nperseg / 2``).
+    """
+    x = np.ascontiguousarray(x, dtype=float)
+    step = nperseg - nperseg // 2  # an overlap of nperseg // 2 (scipy.signal.welch's default)
+    nseg = (len(x) - nperseg) // step + 1
+    win = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)
+    scale = 2.0 / (rate * np.sum(win * win))
+    frames = np.lib.stride_tricks.as_strided(x, (nseg, nperseg), (step * x.strides[0], x.strides[0]),
+                                             writeable=False)
+    power = np.empty((nseg, len(bins)))
+    for a in range(0, nseg, _PSD_BATCH):
+        f = frames[a:a + _PSD_BATCH]
+        f = (f - f.mean(axis=1, keepdims=True)) * win
+        power[a:a + len(f)] = np.abs(np.fft.rfft(f, axis=1)[:, bins]) ** 2
+    return np.median(power, axis=0) * (scale / _median_bias(nseg))
+
+
 def noise_floor(x, rate, band=(0.6, 0.95)):
     """White-noise standard deviation [unit of x] from the top of the spectrum.
 
@@ -152,14 +201,13 @@ def noise_floor(x, rate, band=(0.6, 0.95)):
     if not runs:
         nper = max(16, int(np.max(np.diff(edges)[::2])) if len(edges) else 16)
         runs = [(a, b) for a, b in zip(edges[::2], edges[1::2]) if b - a >= nper]
-    acc, weight = None, 0
+    nyq = rate / 2
+    f = np.fft.rfftfreq(nper, 1.0 / rate)
+    bins = np.flatnonzero((f >= band[0] * nyq) & (f <= band[1] * nyq) & (f > 0) & (f < nyq))
+    acc, weight = 0.0, 0
     for a, b in runs:
         seg = x[a:b]
         # median over segments (bias-corrected): a transient (the auger starting) does not lift the floor
-        f, pxx = welch(seg - seg.mean(), fs=rate, nperseg=nper, average="median")
-        acc = pxx * (b - a) if acc is None else acc + pxx * (b - a)
+        acc = acc + median_psd(seg - seg.mean(), rate, nper, bins) * (b - a)
         weight += b - a
-    pxx = acc / weight
-    nyq = rate / 2
-    sel = (f >= band[0] * nyq) & (f <= band[1] * nyq)
-    return float(math.sqrt(np.mean(pxx[sel]) * nyq))
+    return float(math.sqrt(np.mean(acc / weight) * nyq))

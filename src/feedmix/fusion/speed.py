@@ -22,8 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import oaconvolve
-
 from . import spectrum
 
 
@@ -77,6 +75,38 @@ def moving_mean(x, n):
 SHORT_GAP = 0.01
 
 
+#: Blocks per FFT batch of :func:`convolve_same`.
+_CONV_BATCH = 512
+
+
+def convolve_same(x, kernel):
+    """Linear convolution of ``x`` (complex, long) with a short real ``kernel``, centred as ``x`` ("same").
+
+    Overlap-add (Oppenheim & Schafer, *Discrete-Time Signal Processing*, 3rd ed., 2010,
+    sec. 8.7.3): blocks of ``nfft - L + 1`` samples, ``nfft`` the power of two at or above
+    ``8 L``, each convolved by FFT; sample ``k`` of the result is
+    ``sum_j kernel[j] x[k + (L - 1) // 2 - j]`` (as ``numpy.convolve(x, kernel, "same")``),
+    to rounding.
+    """
+    x = np.asarray(x)
+    n, L = len(x), len(kernel)
+    nfft = 1 << int(math.ceil(math.log2(8 * L)))
+    S = nfft - L + 1
+    nb = -(-n // S)
+    K = np.fft.fft(kernel, nfft)
+    full = np.zeros((nb + 1) * S, dtype=complex)
+    for a in range(0, nb, _CONV_BATCH):
+        b = min(nb, a + _CONV_BATCH)
+        blk = np.zeros((b - a) * S, dtype=complex)
+        part = x[a * S:b * S]
+        blk[:len(part)] = part
+        y = np.fft.ifft(np.fft.fft(blk.reshape(b - a, S), nfft, axis=1) * K, axis=1)
+        full[a * S:b * S] += y[:, :S].ravel()
+        full[(a + 1) * S:(b + 1) * S].reshape(b - a, S)[:, :L - 1] += y[:, S:]  # each block's tail
+    s0 = (L - 1) // 2
+    return full[s0:s0 + n]
+
+
 def long_gaps(acc, min_len) -> list[tuple[int, int]]:
     """``(start, end)`` of the runs of NaN in ``acc`` at least ``min_len`` samples long."""
     miss = ~np.isfinite(np.asarray(acc, dtype=float))
@@ -108,7 +138,7 @@ def envelope(acc, rate, theta0, revs, omega_ref):
     n_win = _window(revs, omega_ref, rate, n)
     w = np.hanning(n_win)
     w /= w.sum()
-    env = 2.0 * oaconvolve(x * np.exp(-1j * theta0), w, mode="same")
+    env = 2.0 * convolve_same(x * np.exp(-1j * theta0), w)
     bad = np.zeros(n, dtype=bool)
     bad[:n_win // 2] = bad[n - n_win // 2:] = True
     for a, b in long_gaps(acc, SHORT_GAP * n_win):
