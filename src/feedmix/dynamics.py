@@ -369,6 +369,68 @@ def tyre_patch(e, v, fk, c_alpha, k, c, rho, V):
     return force, v - edot
 
 
+@njit(cache=True)
+def _patch_arrays(e, v, fk, c_alpha, k, c, rho, V, force, slip):
+    """:func:`tyre_patch` over 1-D arrays of real arguments."""
+    for i in range(e.shape[0]):
+        f, _, _ = _tyre_solve(e[i], v[i], fk, c_alpha, k, c, rho, V)
+        force[i] = f
+        slip[i] = v[i] - (f - k * e[i]) / c  # u = v - de/dt, de/dt = (F - k e) / c
+
+
+def stuck_patch_power(e, edot, fk, k, c, rho):
+    """Slip power of the tyre law at standstill from the deflection and its rate, and its slopes.
+
+    At V = 0 the tyre law (:func:`tyre_patch`) gives, while the tyre is loaded
+    (``F de/dt > 0``), ``de/dt = (1 - lambda) v`` and a patch slip ``u = lambda v``;
+    so from the deflection ``e`` and its rate ``de/dt`` alone
+
+        F = k e + c de/dt,   u = lambda / (1 - lambda) de/dt = rho q / (1 - q) de/dt,
+        q = 1 - (1 - |F| / F_k)^(1/3)
+
+    and ``u = 0`` on unloading (elastic).  A filter that holds the patch stuck
+    estimates exactly ``e`` and ``de/dt`` (its wheel position and velocity), so
+    this is the law's loss on its states.  Near breakaway ``u`` grows without
+    bound; the factor ``rho q / (1 - q)`` is capped at 1, i.e. the power at
+    ``|F| |de/dt|``, Coulomb sliding at the deflection rate (the stuck model does
+    not hold there and the fusion flags it).
+
+    Parameters
+    ----------
+    e : array_like
+        Tyre lateral deflection [m].
+    edot : array_like
+        Its rate [m s^-1].
+    fk : float
+        Friction limit mu N [N].
+    k, c : float
+        Lateral stiffness [N m^-1] and damping [N s m^-1] of the tyre.
+    rho : float
+        Contact half length over relaxation length a / sigma [-].
+
+    Returns
+    -------
+    (P, dP/de, dP/dedot)
+        Slip power [W] >= 0 and its partial derivatives [N s^-1], [N].
+    """
+    e = np.asarray(e, dtype=float)
+    edot = np.asarray(edot, dtype=float)
+    f = k * e + c * edot
+    af = np.abs(f)
+    a = np.minimum(af / fk, 1.0) if fk > 0 else np.ones_like(f)
+    s = np.cbrt(1.0 - a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = rho * (1.0 - s) / s
+        # dg/d|F| = rho / (3 F_k s^4), zero where capped
+        dg = np.where(g < 1.0, rho / (3.0 * fk * s**4), 0.0)
+    g = np.where(np.isfinite(g), np.minimum(g, 1.0), 1.0)
+    dg = np.where(np.isfinite(dg), dg, 0.0)
+    load = f * edot > 0.0
+    p = np.where(load, f * edot * g, 0.0)
+    common = np.where(load, edot * (g + af * dg), 0.0)
+    return p, k * common, np.where(load, f * g, 0.0) + c * common
+
+
 @register_jitable
 def rhs_into(t, y, p, out):
     """Right-hand side dy/dt of the equations of motion, written into ``out``.
@@ -627,14 +689,25 @@ class ContactLaw:
         """
         if not self.stateful:
             raise ParameterError(f"the {self.name} contact law has no patch state; use ContactLaw.force")
+        return self._patch_all(e, v)
+
+    def stuck_power(self, e, edot):
+        """``tyre`` at standstill: slip power [W] from deflection ``e`` [m] and its rate [m s^-1], and its slopes.
+
+        :func:`stuck_patch_power`; the loss a filter that holds the patch stuck reads off its states.
+        """
+        if not self.stateful:
+            raise ParameterError(f"the {self.name} contact law has no patch state; use ContactLaw.slip_power")
+        return stuck_patch_power(e, edot, self.fk, self.k, self.c, self.a / self.relaxation_length)
+
+    def _patch_all(self, e, v):
         e, v = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(v, dtype=float))
-        force = np.empty(e.shape)
-        slip = np.empty(e.shape)
-        rho = self.a / self.relaxation_length
-        for i in np.ndindex(e.shape):
-            force[i], slip[i] = tyre_patch(float(e[i]), float(v[i]), self.fk, self.c_alpha, self.k, self.c, rho,
-                                           self.V)
-        return force, slip
+        shape = e.shape
+        e = np.ascontiguousarray(e).ravel()
+        v = np.ascontiguousarray(v).ravel()
+        out = [np.empty(e.shape) for _ in range(2)]
+        _patch_arrays(e, v, self.fk, self.c_alpha, self.k, self.c, self.a / self.relaxation_length, self.V, *out)
+        return tuple(o.reshape(shape) for o in out)
 
     def steady_force(self, slip_angle):
         """``tyre``: steady lateral force [N] of the brush model at slip angle ``slip_angle`` [rad].

@@ -40,9 +40,9 @@ from .inputs import FusionInputError, PreparedLog, prepare
 from .likelihood import fit_parameters
 from .result import FusionResult
 from .settings import FusionSettings
-from .slip_power import expected_slip_power
-from .smoothing import (STD_BIAS, STD_STATES, RunSchedule, contact_linearisation, describing_slope, run_pass,
-                        segment_functional)
+from .slip_power import expected_patch_power, expected_slip_power, patch_demand
+from .smoothing import (HARMONIC_PAIRS, STD_BIAS, STD_STATES, WHEEL_PAIRS, RunSchedule, contact_linearisation,
+                        describing_slope, run_pass, segment_functional, stateful_pairs, wheel_covariance)
 
 __all__ = ["FusionInputError", "fuse", "prepare", "plan_segments", "fuse_prepared"]
 
@@ -103,6 +103,30 @@ class _Fused:
     loglik: float
     steady: list
     model: object
+    sliding: np.ndarray | None = None    # (N, 2) bool: the stuck patch's demand + 2 sd reaches mu N (tyre law)
+    demand_ratio: np.ndarray | None = None  # (N, 2): (|F| + 2 sd) / mu N of the stuck patch (tyre law; NaN elsewhere)
+    run_laws: list = dataclasses.field(default_factory=list)  # per run: the law its filter used
+    undetermined: np.ndarray | None = None  # (N, 2) bool: the force's 2 sd exceed UNDETERMINED mu N (tyre law)
+
+
+#: A sample's stuck-patch force is undetermined (neither stick nor slide can be told) when 2 sd exceed this
+#: fraction of mu N.
+UNDETERMINED = 0.25
+
+
+def run_law(sub: PreparedLog, settings: FusionSettings, driving: bool) -> tuple[PreparedLog, str]:
+    """The run's log under the law its filter linearises, and that law's name.
+
+    The ``tyre`` law enters the filter with its patch stuck (:mod:`feedmix.fusion.statespace`), which
+    holds at standstill (V = 0).  Rolling, the patch relaxes over its relaxation length (states the
+    filter does not carry): a driving run is fused with ``rolling``, the tyre law's limit of a short
+    relaxation length (Pacejka 2012, sec. 7.1), and the summary says so.
+    """
+    if settings.contact not in dyn.STATEFUL_LAWS:
+        return sub, settings.contact
+    if driving:
+        return unc.repack(sub, sub.params, settings.model, "rolling"), "rolling"
+    return unc.repack(sub, sub.params.replace(V=0.0), settings.model, settings.contact), settings.contact
 
 
 def fuse_prepared(prep: PreparedLog, settings: FusionSettings, height: float, segs, rel, changing,
@@ -118,23 +142,29 @@ def fuse_prepared(prep: PreparedLog, settings: FusionSettings, height: float, se
     if not one_run:
         xs = np.empty((N, ss.N_X))
         sd = np.empty((N, len(STD_STATES)))
-        pairs = np.empty((N, 3))
+        pairs = np.empty((N, len(HARMONIC_PAIRS) + (len(WHEEL_PAIRS) if stateful_pairs(settings) else 0)))
         innov = np.empty((N, n_ch))
     power = np.empty((N, 2))
     power_sd = np.empty((N, 2))
     seg_energy = np.zeros((len(segs), 2))
-    seg_cov, seg_slope, run_diag, steady = [], [None] * len(segs), [], []
+    seg_cov, seg_slope, run_diag, steady, run_laws = [], [None] * len(segs), [], [], []
     loglik = 0.0
     model = None
-    law = prep.contact_law
     dt = 1.0 / prep.rate
+    stateful = stateful_pairs(settings)
+    sliding = np.zeros((N, 2), dtype=bool) if stateful else None
+    demand_ratio = np.full((N, 2), np.nan) if stateful else None
+    undetermined = np.zeros((N, 2), dtype=bool) if stateful else None
     for run in sorted({s.run for s in segs}):
         idx = [i for i, s in enumerate(segs) if s.run == run]
         a, b = segs[idx[0]].start, segs[idx[-1]].end
-        sub = prep.stretch(a, b, settings)
+        sub, law_used = run_law(prep.stretch(a, b, settings), settings, segs[idx[0]].driving)
+        law = sub.contact_law
+        run_laws.append(law_used)
         sched, lin = _run_schedule(sub, [segs[i] for i in idx], rel[a:b], changing[a:b], settings, height, start,
                                    iterations)
-        rows, weights = segment_functional([(segs[i].start - a, segs[i].end - a) for i in idx], b - a, dt)
+        rows, weights = segment_functional([(segs[i].start - a, segs[i].end - a) for i in idx], b - a, dt,
+                                           law.stateful)
         m, out, _ = run_pass(sub, sched, settings, rows=rows, weights=weights, sensor_height=height,
                              coarse=start is not None)
         model = model or m
@@ -142,20 +172,31 @@ def fuse_prepared(prep: PreparedLog, settings: FusionSettings, height: float, se
             xs, sd, pairs, innov = out.x_smooth, out.std_smooth, out.cov_pairs, out.innov
         else:
             xs[a:b], sd[a:b], pairs[a:b], innov[a:b] = out.x_smooth, out.std_smooth, out.cov_pairs, out.innov
-        for j, iv in enumerate((ss.IX["v1"], ss.IX["v3"])):
-            power[a:b, j], power_sd[a:b, j] = expected_slip_power(out.x_smooth[:, iv], out.std_smooth[:, iv] ** 2,
-                                                                  law)
+        for j, (ix, iv) in enumerate(WHEEL_PAIRS):
+            if law.stateful:
+                moments = (out.x_smooth[:, ix], out.x_smooth[:, iv], out.std_smooth[:, ix] ** 2,
+                           out.std_smooth[:, iv] ** 2, out.cov_pairs[:, len(HARMONIC_PAIRS) + j])
+                power[a:b, j], power_sd[a:b, j] = expected_patch_power(*moments, law)
+                force, force_sd = patch_demand(*moments, law)
+                demand_ratio[a:b, j] = (np.abs(force) + 2.0 * force_sd) / law.fk
+                # where 2 sd of the force exceed half the friction limit (the smoother's first samples) the
+                # filter cannot tell stick from slide: undetermined, not sliding
+                undetermined[a:b, j] = 2.0 * force_sd >= UNDETERMINED * law.fk
+                sliding[a:b, j] = (demand_ratio[a:b, j] >= 1.0) & ~undetermined[a:b, j]
+            else:
+                power[a:b, j], power_sd[a:b, j] = expected_slip_power(out.x_smooth[:, iv],
+                                                                      out.std_smooth[:, iv] ** 2, law)
         for k, i in enumerate(idx):
             seg_energy[i] = [np.dot(weights[2 * k], power[a:b, 0]), np.dot(weights[2 * k + 1], power[a:b, 1])]
             seg_slope[i] = lin[k] if k < len(lin) else lin[0]
-        seg_cov.append((idx, out.functional_cov))
+        seg_cov.append((idx, wheel_covariance(out.functional_cov, law.stateful)))
         if not one_run:  # one run: its diagnostics are the log's (made once, in the assembly)
             run_diag.append(innovation_diagnostics(out.innov, settings.nis_confidence,
                                                    divergence_fraction=settings.divergence_fraction))
         loglik += out.loglik
         steady.append((out.steady_forward, out.steady_backward))
     return _Fused(xs, sd, pairs, innov, power, power_sd, seg_energy, seg_cov, seg_slope, run_diag, loglik, steady,
-                  model)
+                  model, sliding, demand_ratio, run_laws, undetermined)
 
 
 def energy_totals(f: _Fused) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
@@ -258,6 +299,17 @@ def uncertainty(prep: PreparedLog, settings, height, segs, rel, changing, fused)
         ratio = e_v.sum(axis=0) / np.maximum(e_main.sum(axis=0), 1e-300) - 1.0
         return ratio[None, :] * fused.seg_energy
 
+    on_w = prep_w.track.on
+    nominal = prep.params.m * prep.omega**2 * prep.r_net
+
+    def unbalance_ratio(fv):
+        """Mean fused unbalance over the window's auger-on samples, relative to the declared design's."""
+        if not np.any(on_w) or nominal <= 0:
+            return float("nan")
+        return float(np.mean(np.hypot(fv.xs[on_w, ss.IFC], fv.xs[on_w, ss.IFS])) / nominal)
+
+    main_ratio = unbalance_ratio(main_w)
+    anchored = bool(abs(main_ratio - 1.0) <= settings.unbalance_tolerance)
     rows, model_dev = [], []
     for model, contact in unc.variants(settings, bool(np.any(prep.driving))):
         sv = settings.replace(model=model, contact=contact)
@@ -267,10 +319,19 @@ def uncertainty(prep: PreparedLog, settings, height, segs, rel, changing, fused)
         except (ParameterError, np.linalg.LinAlgError) as exc:  # a law that does not apply (rolling at V = 0)
             rows.append({"model": model, "contact": contact, "skipped": str(exc)})
             continue
-        model_dev.append(deviation(fv.seg_energy))
+        ratio = unbalance_ratio(fv)
         # slip energy and likelihood over the variant window (the first window_s of the log)
-        rows.append({"model": model, "contact": contact, "slip_energy_J": fv.seg_energy.sum(axis=0).tolist(),
-                     "log_likelihood": fv.loglik})
+        row = {"model": model, "contact": contact, "slip_energy_J": fv.seg_energy.sum(axis=0).tolist(),
+               "log_likelihood": fv.loglik, "unbalance_vs_design": ratio}
+        if anchored and abs(ratio - 1.0) > settings.unbalance_tolerance:
+            # the free unbalance absorbs a wrong model's gain error; the declared design and load say how much
+            # unbalance there is, so a variant that needs a very different one is contradicted by them
+            row["excluded"] = (f"its fused unbalance is {ratio:.0%} of the declared design's (the main fusion's "
+                               f"{main_ratio:.0%}; tolerance {settings.unbalance_tolerance:.0%}): contradicted by "
+                               "the declared design and load")
+        else:
+            model_dev.append(deviation(fv.seg_energy))
+        rows.append(row)
     params_out, param_dev = {}, []
     for name, (rel_sd, source) in unc.parameter_std(prep.params, settings).items():
         if rel_sd <= 0:
@@ -298,6 +359,7 @@ def uncertainty(prep: PreparedLog, settings, height, segs, rel, changing, fused)
     # log-likelihood differences of a few units are noise of the linearisation; 10 is decisive (Kass & Raftery 1995)
     discriminated = bool(spread > 0.05 and margin > 10.0)
     return {"model_dev": np.array(model_dev), "param_dev": np.array(param_dev), "variants": rows,
+            "unbalance_vs_design": main_ratio, "anchored_by_design": anchored,
             "parameters": params_out, "window_s": n_w / prep.rate, "whole_log": whole,
             "preference": {"preferred": {"model": best[0], "contact": best[1]} if discriminated else None,
                            "best_log_likelihood": {"model": best[0], "contact": best[1]},
@@ -361,11 +423,17 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
             "slip_energy_model_form_std_J": {"wheel_1": float(seg_model[i, 0]), "wheel_3": float(seg_model[i, 1])},
             "slip_energy_parameter_std_J": {"wheel_1": float(seg_param[i, 0]), "wheel_3": float(seg_param[i, 1])},
             "slip_energy_std_J": {"wheel_1": float(seg_total[i, 0]), "wheel_3": float(seg_total[i, 1])},
+            "filter_contact": f.run_laws[s.run] if s.run < len(f.run_laws) else settings.contact,
         })
+        if f.sliding is not None:
+            seg_rows[-1]["patch_sliding_fraction"] = float(np.mean(f.sliding[sl].any(axis=1)))
     msg = divergence_warning(diag)
     if msg:
         warnings.append(("diverged", msg))
     warnings.extend(_checks(prep, settings, xs, seg_rows, design))
+    patch = _patch_summary(f, prep, segs) if f.sliding is not None else None
+    if patch is not None:
+        warnings.extend(patch.pop("_warnings"))
     if unc_res is not None and np.any(tot_model > energy_sd):
         j = int(np.argmax(tot_model / np.maximum(energy_sd, 1e-300)))
         warnings.append(("model_form", f"the model variants disagree: their spread of the slip energy "
@@ -413,6 +481,8 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
         "warning_kinds": [k for k, _ in warnings],
         "checks_failed": sorted({k for k, _ in warnings if k in FAILING}),
     }
+    if patch is not None:
+        summary["tyre_patch"] = patch
     if unc_res is not None:
         summary["uncertainty"] = {k: v for k, v in unc_res.items() if k not in ("model_dev", "param_dev")}
     if fit is not None:
@@ -422,6 +492,43 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
                         nis=np.where(np.isfinite(f.innov).any(axis=1), np.nansum(f.innov**2, axis=1), np.nan),
                         summary=summary, model=f.model, innov=f.innov, mixture_mass=mass, mixture_mass_std=mass_sd,
                         segment=_segment_index(segs, len(xs)), auger_on=on)
+
+
+#: Most sliding stretches listed in fusion.json (the fraction counts them all).
+MAX_STRETCHES = 50
+
+
+def _patch_summary(f: _Fused, prep: PreparedLog, segs) -> dict:
+    """Where the ``tyre`` law's stuck patch may slide (its demand + 2 sd reaches mu N), and the warnings."""
+    rate = prep.rate
+    stand = np.zeros(len(f.sliding), dtype=bool)
+    for s in segs:
+        if f.run_laws[s.run] in dyn.STATEFUL_LAWS:
+            stand[s.start:s.end] = True
+    slide = f.sliding.any(axis=1) & stand
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], slide.astype(np.int8), [0]))))
+    stretches = [[float(prep.t[a]), float(prep.t[b - 1] + 1.0 / rate)] for a, b in zip(edges[0::2], edges[1::2])]
+    ratio = f.demand_ratio[stand & ~f.undetermined.any(axis=1)]
+    peak = float(np.nanmax(ratio)) if ratio.size else float("nan")
+    frac = float(slide[stand].mean()) if stand.any() else 0.0
+    undet = float((f.undetermined.any(axis=1) & stand)[stand].mean()) if stand.any() else 0.0
+    driving = sorted({f.run_laws[s.run] for s in segs if f.run_laws[s.run] not in dyn.STATEFUL_LAWS})
+    out = {"stuck_time_s": float(stand.sum() / rate), "sliding_fraction": frac,
+           "sliding_stretches_s": stretches[:MAX_STRETCHES], "n_sliding_stretches": len(stretches),
+           "peak_demand_ratio": peak, "undetermined_fraction": undet, "driving_runs_law": driving[0] if driving else None,
+           "note": ("demand ratio = (|k e + c v| + 2 sd) / (mu N) of the filter's stuck patch; at 1 it may slide, "
+                    "where the stuck linearisation and its micro-slip loss do not hold"), "_warnings": []}
+    if frac > 0:
+        out["_warnings"].append(("patch_sliding", f"the tyre patch may slide in {frac:.1%} of the standstill time "
+                                 f"({len(stretches)} stretch(es), first at {stretches[0][0]:.1f} s; peak demand "
+                                 f"{peak:.2f} x mu N): there the filter's stuck-patch model does not hold and the "
+                                 "slip energy is not reliable; fuse with a sliding law (-S fusion.contact=sine) "
+                                 "and compare"))
+    if driving:
+        out["_warnings"].append(("tyre_driving", "the filter holds the tyre patch stuck, which holds at "
+                                 f"standstill only: driving runs were fused with the {driving[0]!r} law (the tyre "
+                                 "law without its relaxation length)"))
+    return out
 
 
 def _amplitude_std(fc, fs, pairs, amp):
@@ -451,7 +558,7 @@ def _segment_index(segs, n):
 
 
 #: Warning kinds that make ``feedmix fuse`` exit 1 (the result may be wrong beyond its interval).
-FAILING = ("diverged", "phi_range", "gravity", "unbalance_vs_design", "fit_not_identified")
+FAILING = ("diverged", "phi_range", "gravity", "unbalance_vs_design", "fit_not_identified", "patch_sliding")
 
 
 def _checks(prep: PreparedLog, settings: FusionSettings, xs, seg_rows, design) -> list[tuple[str, str]]:

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import dynamics as dyn
 from . import kalman
 from . import statespace as ss
 from .inputs import MIN_SAMPLES, PreparedLog
 from .settings import FusionSettings
-from .slip_power import expected_slip_power, trapezoid_weights
+from .slip_power import expected_slip_power, patch_power_slopes, trapezoid_weights
 
 #: State pairs whose smoothed covariance the unbalance amplitude needs.
 HARMONIC_PAIRS = ((ss.IFC, ss.IFC), (ss.IFC, ss.IFS), (ss.IFS, ss.IFS))
@@ -31,6 +32,11 @@ STD_STATES = tuple(range(8)) + (ss.IB,)
 STD_BIAS = 8
 #: Rows reading the wheels' lateral velocities v1, v3 from the state.
 WHEEL_ROWS = np.eye(ss.N_X)[[ss.IX["v1"], ss.IX["v3"]]]
+#: Rows of a stateful law's functionals: per wheel its deflection and velocity (x1, v1, x3, v3), in pairs.
+PATCH_ROWS = np.eye(ss.N_X)[[ss.IX["x1"], ss.IX["v1"], ss.IX["x3"], ss.IX["v3"]]]
+#: State pairs (deflection, velocity) of each wheel whose smoothed covariance a stateful law's power needs;
+#: they follow HARMONIC_PAIRS in ``cov_pairs``.
+WHEEL_PAIRS = ((ss.IX["x1"], ss.IX["v1"]), (ss.IX["x3"], ss.IX["v3"]))
 
 
 @dataclass(frozen=True)
@@ -146,40 +152,70 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
     x0, P0 = prior
     T = ss.filter_coordinates(P0)
     functional = None
+    law = prep.contact_law
     if rows is not None:
-        functional = kalman.LinearFunctional(rows, weights, prep.contact_law.slip_power_slope)
+        slope = (lambda u: patch_power_slopes(u, law)) if law.stateful else law.slip_power_slope
+        functional = kalman.LinearFunctional(rows, weights, slope)
+    pairs = HARMONIC_PAIRS + (WHEEL_PAIRS if stateful_pairs(settings) else ())
     # With missing samples every gap leaves the steady state, and re-converging to STEADY_TOL takes
     # minutes of log (time and stored covariances: 4.9 GB on an 8 h log with 16 gaps of 1 s); then the
     # steady state is precomputed and the filter switches back onto it within GAP_TOL.
     gaps = bool(np.isnan(z).any())
     precompute = True if (coarse or gaps) else None
     tol_known = COARSE_TOL if coarse else (GAP_TOL if len(F) == 1 else kalman.BANK_TOL)
-    out = kalman.filter_smooth(F, Q, H, prep.R, z, x0, P0, tol=settings.steady_tol, pairs=HARMONIC_PAIRS,
+    out = kalman.filter_smooth(F, Q, H, prep.R, z, x0, P0, tol=settings.steady_tol, pairs=pairs,
                                functional=functional, smooth=smooth, transform=T, update_first=True,
                                schedule=index, precompute=precompute, tol_known=tol_known,
                                std_states=STD_STATES, gap_cache=gap_cache)
     return model, out, prior
 
 
-def segment_functional(bounds, n: int, dt: float):
+def stateful_pairs(settings: FusionSettings) -> bool:
+    """Whether passes under ``settings`` return the wheels' (deflection, velocity) covariances (:data:`WHEEL_PAIRS`)."""
+    return settings.contact in dyn.STATEFUL_LAWS
+
+
+def segment_functional(bounds, n: int, dt: float, stateful: bool = False):
     """Rows and weights of the slip energies of wheels 1 and 3 over each ``(start, end)`` of ``bounds``.
 
     Rows are ordered (segment 0 wheel 1, segment 0 wheel 3, segment 1 wheel 1, ...);
     the weights are the trapezoid weights over the whole stretch, zero outside each segment.
+    With ``stateful`` each wheel has two rows, its deflection and its velocity
+    (:data:`PATCH_ROWS`); :func:`wheel_covariance` sums them back to one per wheel.
     """
     w = trapezoid_weights(n, dt)
     rows, weights = [], []
     for a, b in bounds:
         mask = np.zeros(n)
         mask[a:b] = 1.0
-        for r in WHEEL_ROWS:
+        for r in (PATCH_ROWS if stateful else WHEEL_ROWS):
             rows.append(r)
             weights.append(w * mask)
     return np.array(rows), np.array(weights)
 
 
+def wheel_covariance(cov: np.ndarray, stateful: bool) -> np.ndarray:
+    """Covariance of the segment-and-wheel energies from that of :func:`segment_functional`'s rows.
+
+    A stateful law's energy is the sum of its (deflection, velocity) pair's linearised terms.
+    """
+    if not stateful:
+        return cov
+    n = cov.shape[0] // 2
+    B = np.zeros((n, 2 * n))
+    B[np.arange(n), 2 * np.arange(n)] = 1.0
+    B[np.arange(n), 2 * np.arange(n) + 1] = 1.0
+    return B @ cov @ B.T
+
+
 def describing_slope(x_smooth, std_smooth, law) -> float:
-    """The energy-matching slope sum E[P(v)] / sum E[v^2] [N s m^-1] of ``law`` under a smoothed posterior."""
+    """The energy-matching slope sum E[P(v)] / sum E[v^2] [N s m^-1] of ``law`` under a smoothed posterior.
+
+    A stateful law (``tyre``) keeps its slope at rest: the filter holds its patch stuck, the
+    law's exact small-signal form (its loss is evaluated on the states, not linearised).
+    """
+    if law.stateful:
+        return float(law.damping())
     num = den = 0.0
     for iv in (ss.IX["v1"], ss.IX["v3"]):
         mu, var = x_smooth[:, iv], std_smooth[:, iv] ** 2
@@ -204,6 +240,8 @@ def contact_linearisation(prep: PreparedLog, sched: RunSchedule, settings: Fusio
     it is the describing function 2 F_k J1(kv V) / V.
     """
     law = prep.contact_law
+    if law.stateful:  # the stuck patch is the law's own linearisation (describing_slope)
+        return float(law.damping()), [float(law.damping())]
     slope = law.damping() if slope0 is None or not np.isfinite(slope0) else float(slope0)
     history = [float(slope)]
     stop = len(prep.z) if stop is None else stop

@@ -17,7 +17,12 @@ step (exact to rounding), so filter and simulator share one set of
 equations.  The contact law enters through its slope at zero velocity; the
 slope the filter uses is an input (``contact_slope``), set by statistical
 linearisation in :mod:`feedmix.fusion.smoothing` because the wheels' lateral
-velocities (0.3-0.7 m/s) reach the curved part of the sine law.
+velocities (0.3-0.7 m/s) reach the curved part of the sine law.  The
+``tyre`` law enters with its patch stuck (its internal states held at zero):
+at standstill the tyre is then a lateral spring k and damper c to the
+ground, the law's exact small-signal form below breakaway; its micro-slip
+loss and the stretches where the patch would slide are evaluated on the
+smoothed states (:mod:`feedmix.fusion.slip_power`).
 
 Discretisation is exact at the log's sample interval: ``F = expm(A dt)``
 and the process noise by Van Loan's method [1].  The wheel mode of the
@@ -163,7 +168,7 @@ def continuous_matrix(packed: np.ndarray, contact_slope: float | None = None) ->
     p = packed.copy()
     p[dyn.UAMP_RATE] = p[dyn.M2_RATE] = p[dyn.FK_RATE] = 0.0
     w = p[dyn.OMEGA]
-    if contact_slope is not None:
+    if contact_slope is not None and not dyn.ContactLaw.from_packed(p).stateful:
         # the law's damping at rest is F_k kv (ContactLaw.damping): scale kv to give the wanted slope
         law = dyn.ContactLaw.from_packed(p)
         p[dyn.KV] = law.kv * contact_slope / law.damping() if law.damping() > 0 else 0.0
@@ -173,9 +178,11 @@ def continuous_matrix(packed: np.ndarray, contact_slope: float | None = None) ->
     t0 = p[dyn.T0]  # the ramps are zeroed; evaluate at their origin
     h = 1e-30
     jac = np.empty((8, 8))
-    out = np.empty(dyn.N_STATE, dtype=complex)
+    # the tyre law's patch states stay at zero: the patch is stuck (its law's linearisation at rest)
+    n_y = dyn.n_state(dyn.law_name(p))
+    out = np.empty(n_y, dtype=complex)
     for j in range(8):
-        y = np.zeros(dyn.N_STATE, dtype=complex)
+        y = np.zeros(n_y, dtype=complex)
         y[j] = 1j * h
         dyn.rhs_into(t0, y, free, out)
         jac[:, j] = out[:8].imag / h
@@ -183,10 +190,10 @@ def continuous_matrix(packed: np.ndarray, contact_slope: float | None = None) ->
     unit = free.copy()
     unit[dyn.UAMP] = 1.0 / (w * w) if w > 0 else 0.0
     unit[dyn.UPHASE] = -w * t0
-    f1 = np.empty(dyn.N_STATE)
-    f0 = np.empty(dyn.N_STATE)
-    dyn.rhs_into(t0, np.zeros(dyn.N_STATE), unit, f1)
-    dyn.rhs_into(t0, np.zeros(dyn.N_STATE), free, f0)
+    f1 = np.empty(n_y)
+    f0 = np.empty(n_y)
+    dyn.rhs_into(t0, np.zeros(n_y), unit, f1)
+    dyn.rhs_into(t0, np.zeros(n_y), free, f0)
     b_force = (f1 - f0)[:8]
     A = np.zeros((N_X, N_X))
     A[MECH, MECH] = jac

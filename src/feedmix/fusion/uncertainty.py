@@ -8,6 +8,11 @@ terms make the interval a user reads:
   that applies (:data:`MODEL_VARIANTS` x :data:`CONTACT_VARIANTS`).  Their
   spread is taken as uniform between the main estimate and +-(the largest
   deviation of a variant), standard deviation ``max |E_v - E| / sqrt(3)``.
+  A variant whose fused unbalance leaves the declared design's by more than
+  ``settings.unbalance_tolerance`` while the main fusion's stays inside is
+  listed but left out of the spread: the free unbalance state absorbs a
+  wrong model's gain error, and the declared design and load say how much
+  unbalance there is.
   With one forcing frequency the variants fit the data equally well (the
   free unbalance absorbs a gain error); with several auger speeds their
   likelihoods differ (their frequency responses do), and the variant the
@@ -36,8 +41,11 @@ from ..params import MixerParams
 
 #: Model variants the filter can linearise (the paper's eq. (7) as printed is excluded, see dynamics).
 MODEL_VARIANTS = ("paper", "coupled")
-#: Contact laws that apply at standstill; ``rolling`` needs a forward speed V > 0 and applies when driving.
-CONTACT_VARIANTS = ("sine", "coulomb")
+#: Contact laws that apply at standstill: the paper's sine law and the tyre law (its patch stuck in the
+#: filter; its driving runs as ``rolling``).  Coulomb friction is not among them: at standstill its slip is
+#: set by its regularisation, not by physics (docs/contact.md); the tyre law has its friction limit with the
+#: carcass's stiffness and damping.  ``rolling`` needs a forward speed V > 0 and applies when driving.
+CONTACT_VARIANTS = ("sine", "tyre")
 
 
 def parameter_std(params: MixerParams, settings) -> dict:
