@@ -96,6 +96,41 @@ def test_steady_state_is_used_on_long_logs(params_module):
     assert np.max(np.abs(fast.std_smooth - sd_full) / sd_full) < 1e-8
 
 
+
+def test_long_passes_switch_onto_the_precomputed_steady_state(params_module, monkeypatch):
+    # A single-model pass of at least smoothing.LONG_PASS samples switches onto the precomputed steady state
+    # at GAP_TOL instead of converging by successive differences to STEADY_TOL (which the test above ties to
+    # the full recursion).  Tried on 30 min of complete log with the threshold lowered to it; a pass below the
+    # threshold keeps the exact path to the last bit.
+    from feedmix.fusion import smoothing
+    from feedmix.fusion.synthetic import AccelNoise
+
+    log, _ = synthetic_log(params_module, "baseline", 1800.0, sensor_height=0.5, seed=4,
+                           noise=AccelNoise(dropout=0.0))
+    settings = FusionSettings(sensor_height=0.5)
+    prep = prepare(log, params_module, "baseline", settings)
+    n = len(prep.z)
+    sched = RunSchedule.constant(n, prep.omega, 17500.0, settings.unbalance)
+    rows, weights = segment_functional([(0, n // 2), (n // 2, n)], n, 0.01)
+    _, exact, prior = run_pass(prep, sched, settings, rows=rows, weights=weights)
+    assert n < smoothing.LONG_PASS
+    monkeypatch.setattr(smoothing, "LONG_PASS", n)
+    _, long, _ = run_pass(prep, sched, settings, rows=rows, weights=weights, prior=prior)
+    monkeypatch.setattr(smoothing, "LONG_PASS", n + 1)
+    _, short, _ = run_pass(prep, sched, settings, rows=rows, weights=weights, prior=prior)
+    # the switch is taken: fewer steps of the full recursion at the log's ends
+    assert long.steady_forward > exact.steady_forward and long.steady_backward > exact.steady_backward
+    assert np.array_equal(short.x_smooth, exact.x_smooth) and np.array_equal(short.std_smooth, exact.std_smooth)
+    assert np.array_equal(short.functional_cov, exact.functional_cov)
+    d = _compare(long, exact)
+    # the covariances to the switch's tolerance GAP_TOL (element-wise, relative to sqrt(P_ii P_jj)), the means (a
+    # gain error of GAP_TOL times an innovation) to a fraction of it; measured: 4e-7 in the std, 5e-7 in the
+    # harmonic pairs, 2e-8 in the slip energies' covariance, 2e-10 in the states relative to their range, 1e-8 in
+    # the normalised innovations, 6e-7 in the log-likelihood
+    assert d["std"] < GAP_TOL and d["pairs"] < GAP_TOL and d["fcov"] < GAP_TOL
+    assert d["x"] < 1e-2 * GAP_TOL and d["innov"] < 1e-1 * GAP_TOL and d["loglik"] < 5 * GAP_TOL
+
+
 # --- the gap cache (kalman.GapCache): the covariances after a gap are replayed, not recomputed ---------------------
 
 def _oscillator_bank(dt=0.01):

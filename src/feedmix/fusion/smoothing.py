@@ -99,6 +99,12 @@ COARSE_TOL = 1e-3
 #: Steady-state switch after gaps of a single-model pass: measured on a 10 min log, a switch at 1e-6
 #: costs 5e-7 relative in the standard deviations and 3e-10 in the states.
 GAP_TOL = 1e-6
+#: A single-model pass of at least this many samples (1 h at 100 Hz) switches at GAP_TOL without gaps too:
+#: converging by successive differences to STEADY_TOL runs the full recursion over about 25 000 forward and
+#: 50 000 backward steps (0.3 s on an 8 h log at 100 Hz, and their stored covariances); measured there, the
+#: switch costs 4e-7 relative in the standard deviations, 2e-7 of a std in the states and 1.4e-9 in the slip
+#: energy's variance.  Shorter passes keep the exact path (where it costs little).
+LONG_PASS = 360_000
 
 
 def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl=slice(None), rows=None,
@@ -161,7 +167,7 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
     # minutes of log (time and stored covariances: 4.9 GB on an 8 h log with 16 gaps of 1 s); then the
     # steady state is precomputed and the filter switches back onto it within GAP_TOL.
     gaps = bool(np.isnan(z).any())
-    precompute = True if (coarse or gaps) else None
+    precompute = True if (coarse or gaps or len(z) >= LONG_PASS) else None
     tol_known = COARSE_TOL if coarse else (GAP_TOL if len(F) == 1 else kalman.BANK_TOL)
     out = kalman.filter_smooth(F, Q, H, prep.R, z, x0, P0, tol=settings.steady_tol, pairs=pairs,
                                functional=functional, smooth=smooth, transform=T, update_first=True,
