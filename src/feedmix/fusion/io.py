@@ -79,6 +79,25 @@ def _large_allocations_by_mmap(threshold: int = 1 << 20):
         pass
 
 
+def _huge_pages(enabled: bool) -> bool | None:
+    """Whether NumPy asks for transparent huge pages for its large arrays; returns the previous setting.
+
+    NumPy advises the kernel (madvise MADV_HUGEPAGE) to back every array of 4 MiB and more with
+    huge pages.  Where the kernel then compacts memory at the first touch (transparent_hugepage
+    defrag ``madvise``, the usual default), a fresh 250 MB array (one (N, 11) array of an 8 h log)
+    took 0.6 s to first write against 0.09 s with ordinary pages, and every large array of a fusion
+    is fresh memory (:func:`_large_allocations_by_mmap`): 2 s of the 8 h command.  Later passes
+    over the arrays ran as fast either way.  None (nothing changed) where NumPy has no such switch.
+    """
+    import numpy as np
+
+    core = getattr(np, "_core", None) or getattr(np, "core", None)  # NumPy 2 / 1
+    try:
+        return bool(core.multiarray._set_madvise_hugepage(bool(enabled)))
+    except AttributeError:
+        return None
+
+
 def fuse_file(log_path, params, design, settings: FusionSettings, out_dir, calibrate: bool = False
               ) -> tuple[FusionResult, tuple]:
     """Read a field-log Parquet file, fuse it and write ``fusion.parquet`` and ``fusion.json`` (the CLI's job).
@@ -97,9 +116,14 @@ def fuse_file(log_path, params, design, settings: FusionSettings, out_dir, calib
     Nothing is written when the input is bad (a :class:`FeedmixError` is raised first).
     """
     _large_allocations_by_mmap()
-    log = read_log(log_path)
-    result = fuse(log, params, design, settings, calibrate=calibrate)
-    prov = {"log": str(log_path), "design": design.name, "params": params.to_dict(),
-            "settings": dataclasses.asdict(settings), "calibrate": calibrate}
-    paths = write_outputs(result, out_dir, prov)
+    huge = _huge_pages(False)
+    try:
+        log = read_log(log_path)
+        result = fuse(log, params, design, settings, calibrate=calibrate)
+        prov = {"log": str(log_path), "design": design.name, "params": params.to_dict(),
+                "settings": dataclasses.asdict(settings), "calibrate": calibrate}
+        paths = write_outputs(result, out_dir, prov)
+    finally:
+        if huge is not None:
+            _huge_pages(huge)
     return result, paths
