@@ -74,6 +74,14 @@ def _levels(q):
     return 10.0 ** (np.round(2.0 * np.log10(q)) / 2.0)
 
 
+def _unique_inverse(a):
+    """``np.unique(a, return_inverse=True)``, without its sort when ``a`` holds one value (0.4 s on 8 h)."""
+    a = np.asarray(a)
+    if len(a) and np.all(a == a[0]):
+        return a[:1].copy(), np.zeros(len(a), dtype=np.int64)
+    return np.unique(a, return_inverse=True)
+
+
 def model_bank(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sensor_height: float):
     """The bank of discrete models of a stretch and the model index per sample: ``(F, Q, H, first, index)``."""
     dt = 1.0 / prep.rate
@@ -82,12 +90,12 @@ def model_bank(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, 
         bins, b_idx = np.array([float(np.mean(sched.omega))]), np.zeros(len(sched.omega), dtype=np.int64)
     else:
         bins, b_idx = ss.speed_bins(sched.omega, dt, settings.speed_bin)
-    slopes, s_idx = np.unique(sched.slope, return_inverse=True)
+    slopes, s_idx = _unique_inverse(sched.slope)
     q = _levels(sched.unbalance) if sched.auger_on else np.zeros(len(sched.omega))
-    levels, q_idx = np.unique(q, return_inverse=True)
+    levels, q_idx = _unique_inverse(q)
     ns, nq = len(slopes), len(levels)
     key = (b_idx * ns + s_idx.astype(np.int64)) * nq + q_idx.astype(np.int64)
-    used, index = np.unique(key, return_inverse=True)
+    used, index = _unique_inverse(key)
     values = [(bins[k // (ns * nq)], slopes[(k // nq) % ns], levels[k % nq]) for k in used]
     F, Q, H, first = ss.build_bank(prep.packed, dt, prep.params.g, sensor_height, prep.channels, noise, values)
     return F, Q, H, first, np.asarray(index, dtype=np.int64).ravel()
