@@ -15,6 +15,7 @@ at about 3 Hz and the wheel mode is overdamped).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -24,6 +25,21 @@ from scipy.optimize import minimize_scalar
 def _dtft_power(x, w, t):
     """|sum_k x_k e^{-i w t_k}|^2 of a (windowed) series at angular frequency w [rad s^-1]."""
     return float(np.abs(np.dot(x, np.exp(-1j * w * t))) ** 2)
+
+
+@functools.lru_cache(maxsize=8)
+def _peak_grid(n: int, rate: float):
+    """Hann window, FFT length and angular-frequency grid [rad s^-1] of :func:`peak_frequency` for ``n`` samples.
+
+    Zero-padded to the power of two at or above ``4 n``: bins of a quarter of 1/T.  Cached: a
+    coarse track asks for the same ``n`` in every window (960 windows on an 8 h log).
+    """
+    nfft = 1 << int(math.ceil(math.log2(4 * n)))
+    win = np.hanning(n)
+    w = 2 * np.pi * np.fft.rfftfreq(nfft, 1.0 / rate)
+    win.flags.writeable = False
+    w.flags.writeable = False
+    return win, nfft, w
 
 
 def peak_frequency(x, rate, band, exclude=(), exclude_width=0.05, refine=True):
@@ -53,11 +69,9 @@ def peak_frequency(x, rate, band, exclude=(), exclude_width=0.05, refine=True):
     x = _fill_gaps(x)
     x = x - x.mean()
     n = len(x)
-    win = np.hanning(n)
+    win, nfft, w = _peak_grid(n, float(rate))
     xw = x * win
-    nfft = 1 << int(math.ceil(math.log2(4 * n)))  # zero-padded: bins of a quarter of 1/T
     spec = np.abs(np.fft.rfft(xw, nfft)) ** 2
-    w = 2 * np.pi * np.fft.rfftfreq(nfft, 1.0 / rate)
     ok = (w >= band[0]) & (w <= band[1])
     for we in exclude:
         ok &= np.abs(w - we) > exclude_width * we
