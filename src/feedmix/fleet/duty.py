@@ -132,7 +132,10 @@ def measured_cycle(machine: str, design: str, summaries: dict) -> MeasuredCycle:
         nominal = nominal or nom
         per_log = {nom: e}
         for v in (s.get("uncertainty") or {}).get("variants", []):
-            per_log[f"{v['model']}/{v['contact']}"] = _wheels(v["slip_energy_J"])
+            if "slip_energy_J" not in v:  # skipped: the law does not apply to this log
+                continue
+            # slip_energy_J is over the fusion's variant window; slip_energy_J_log over the whole log
+            per_log[f"{v['model']}/{v['contact']}"] = _wheels(v.get("slip_energy_J_log", v["slip_energy_J"]))
         for k, val in per_log.items():
             energy[k] = energy.get(k, 0.0) + val
             counts[k] = counts.get(k, 0) + 1

@@ -322,7 +322,9 @@ def uncertainty(prep: PreparedLog, settings, height, segs, rel, changing, fused)
         ratio = unbalance_ratio(fv)
         # slip energy and likelihood over the variant window (the first window_s of the log)
         row = {"model": model, "contact": contact, "slip_energy_J": fv.seg_energy.sum(axis=0).tolist(),
-               "log_likelihood": fv.loglik, "unbalance_vs_design": ratio}
+               "log_likelihood": fv.loglik, "unbalance_vs_design": ratio,
+               # over the whole log: the window's ratio to the main fusion applied to the main's whole-log energy
+               "slip_energy_J_log": (fused.seg_energy.sum(axis=0) + deviation(fv.seg_energy).sum(axis=0)).tolist()}
         if anchored and abs(ratio - 1.0) > settings.unbalance_tolerance:
             # the free unbalance absorbs a wrong model's gain error; the declared design and load say how much
             # unbalance there is, so a variant that needs a very different one is contradicted by them
