@@ -62,19 +62,32 @@ def write_outputs(result: FusionResult, out_dir, provenance: dict | None = None)
     return pq_path, js_path
 
 
-def _large_allocations_by_mmap(threshold: int = 1 << 20):
-    """Have glibc serve allocations of ``threshold`` bytes and more by mmap, so freed arrays go back to the OS.
+#: Allocations of at least this many bytes are served by mmap (and go back to the system when freed).
+MMAP_THRESHOLD = 64 << 20
+#: Free memory glibc keeps at the top of its heap before returning it.
+TRIM_THRESHOLD = 96 << 20
 
-    glibc raises its mmap threshold to the size of each freed mmapped block (up to 32 MiB), after
-    which the (N,) temporaries of a long log (23 MB at 8 h) come from the heap and stay resident
-    when freed: about 0.1 GB of an 8 h fusion's peak.  Setting the threshold (M_MMAP_THRESHOLD,
-    mallopt(3)) turns that adjustment off.  No effect where the C library has no mallopt.
+
+def _large_allocations_by_mmap(threshold: int = MMAP_THRESHOLD, trim: int = TRIM_THRESHOLD):
+    """Fix glibc's mmap and trim thresholds (M_MMAP_THRESHOLD, M_TRIM_THRESHOLD, mallopt(3)) for a long log.
+
+    By default glibc raises its mmap threshold to the size of each freed mmapped block (up to
+    32 MiB), after which a long log's (N,) temporaries (23 MB at 8 h) come from the heap and stay
+    resident when freed.  Fixed thresholds turn that adjustment off.  Arrays of 64 MiB and more
+    (an 8 h log's (N, 9) and (N, 11) arrays, 0.2-0.25 GB each) are mmapped and go back to the
+    system when freed; smaller ones ((N,) arrays, chunks of the slip-power quadrature) are reused
+    from the heap, which keeps up to 96 MiB free at its top.  Measured on an 8 h log at 100 Hz
+    against a 1 MiB threshold (everything mmapped, each array faulted in page by page again):
+    2.07 M page faults -> 0.51 M, system time 5 s -> 1.5 s, the command 14-17 s -> 11-12 s, peak
+    memory 1350 -> 1380 MiB.  No effect where the C library has no mallopt.
     """
     import ctypes
     import ctypes.util
 
     try:
-        ctypes.CDLL(ctypes.util.find_library("c")).mallopt(-3, int(threshold))  # M_MMAP_THRESHOLD = -3
+        libc = ctypes.CDLL(ctypes.util.find_library("c"))
+        libc.mallopt(-3, int(threshold))  # M_MMAP_THRESHOLD
+        libc.mallopt(-1, int(trim))       # M_TRIM_THRESHOLD
     except (OSError, AttributeError, TypeError):
         pass
 
@@ -85,9 +98,11 @@ def _huge_pages(enabled: bool) -> bool | None:
     NumPy advises the kernel (madvise MADV_HUGEPAGE) to back every array of 4 MiB and more with
     huge pages.  Where the kernel then compacts memory at the first touch (transparent_hugepage
     defrag ``madvise``, the usual default), a fresh 250 MB array (one (N, 11) array of an 8 h log)
-    took 0.6 s to first write against 0.09 s with ordinary pages, and every large array of a fusion
-    is fresh memory (:func:`_large_allocations_by_mmap`): 2 s of the 8 h command.  Later passes
-    over the arrays ran as fast either way.  None (nothing changed) where NumPy has no such switch.
+    took 0.6 s to first write against 0.09 s with ordinary pages, and a fusion's largest arrays are
+    fresh memory (:func:`_large_allocations_by_mmap`).  Interleaved runs of the 8 h command: system
+    time 3.7-4.4 s with huge pages, 1.3-1.5 s without; the command 14.2-14.4 s, 10.9-13.2 s.  Later
+    passes over the arrays ran as fast either way.  None (nothing changed) where NumPy has no such
+    switch.
     """
     import numpy as np
 
