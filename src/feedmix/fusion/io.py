@@ -63,9 +63,9 @@ def write_outputs(result: FusionResult, out_dir, provenance: dict | None = None)
 
 
 #: Allocations of at least this many bytes are served by mmap (and go back to the system when freed).
-MMAP_THRESHOLD = 64 << 20
+MMAP_THRESHOLD = 16 << 20
 #: Free memory glibc keeps at the top of its heap before returning it.
-TRIM_THRESHOLD = 96 << 20
+TRIM_THRESHOLD = 16 << 20
 
 
 def _large_allocations_by_mmap(threshold: int = MMAP_THRESHOLD, trim: int = TRIM_THRESHOLD):
@@ -73,13 +73,14 @@ def _large_allocations_by_mmap(threshold: int = MMAP_THRESHOLD, trim: int = TRIM
 
     By default glibc raises its mmap threshold to the size of each freed mmapped block (up to
     32 MiB), after which a long log's (N,) temporaries (23 MB at 8 h) come from the heap and stay
-    resident when freed.  Fixed thresholds turn that adjustment off.  Arrays of 64 MiB and more
-    (an 8 h log's (N, 9) and (N, 11) arrays, 0.2-0.25 GB each) are mmapped and go back to the
-    system when freed; smaller ones ((N,) arrays, chunks of the slip-power quadrature) are reused
-    from the heap, which keeps up to 96 MiB free at its top.  Measured on an 8 h log at 100 Hz
-    against a 1 MiB threshold (everything mmapped, each array faulted in page by page again):
-    2.07 M page faults -> 0.51 M, system time 5 s -> 1.5 s, the command 14-17 s -> 11-12 s, peak
-    memory 1350 -> 1380 MiB.  No effect where the C library has no mallopt.
+    resident when freed: about 0.1 GB of an 8 h fusion's peak.  Fixed thresholds turn that
+    adjustment off: arrays of 16 MiB and more go back to the system when freed, smaller ones
+    (chunks of the quadratures and spectra, a short log's arrays) are reused from the heap instead
+    of being faulted in again page by page.  Measured on an 8 h log at 100 Hz against a 1 MiB
+    threshold: 2.07 M -> 1.67 M page faults complete, 2.41 M -> 1.71 M with 15 gaps, peak memory
+    1350 -> 1359 MiB.  A 64 MiB threshold (the (N,) arrays from the heap as well) cut the faults
+    to 0.5 M but its heap's holes raised the gapped log's peak to 1471 MiB, over 1.5 GB.  No
+    effect where the C library has no mallopt.
     """
     import ctypes
     import ctypes.util
@@ -99,10 +100,10 @@ def _huge_pages(enabled: bool) -> bool | None:
     huge pages.  Where the kernel then compacts memory at the first touch (transparent_hugepage
     defrag ``madvise``, the usual default), a fresh 250 MB array (one (N, 11) array of an 8 h log)
     took 0.6 s to first write against 0.09 s with ordinary pages, and a fusion's largest arrays are
-    fresh memory (:func:`_large_allocations_by_mmap`).  Interleaved runs of the 8 h command: system
-    time 3.7-4.4 s with huge pages, 1.3-1.5 s without; the command 14.2-14.4 s, 10.9-13.2 s.  Later
-    passes over the arrays ran as fast either way.  None (nothing changed) where NumPy has no such
-    switch.
+    fresh memory (:func:`_large_allocations_by_mmap`).  Interleaved runs of the 8 h command (load
+    2-3): 14.0 and 15.7 s with huge pages, 13.6 and 14.0 s without (16.3 and 16.5 s against 13.7 and
+    14.7 s with every array mmapped).  Later passes over the arrays ran as fast either way.  None
+    (nothing changed) where NumPy has no such switch.
     """
     import numpy as np
 
