@@ -147,8 +147,9 @@ def _median_bias(n: int) -> float:
     return float(1.0 + np.sum(1.0 / (2.0 * i + 1.0) - 1.0 / (2.0 * i)))
 
 
-#: Segments per FFT batch of :func:`median_psd` (a batch holds 256 x this many floats).
-_PSD_BATCH = 16384
+#: Segments per FFT batch of :func:`median_psd`: a batch holds 256 x this many floats (4 MB, reused from the
+#: heap rather than faulted in again per batch).
+_PSD_BATCH = 2048
 
 
 def median_psd(x, rate, nperseg, bins):

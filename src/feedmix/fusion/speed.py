@@ -75,8 +75,9 @@ def moving_mean(x, n):
 SHORT_GAP = 0.01
 
 
-#: Blocks per FFT batch of :func:`convolve_same`.
-_CONV_BATCH = 512
+#: Blocks per FFT batch of :func:`convolve_same`: its temporaries (2 MB) stay under the mmap threshold of
+#: :func:`feedmix.fusion.io._large_allocations_by_mmap`, reused instead of faulted in again per batch.
+_CONV_BATCH = 16
 
 
 def convolve_same(x, kernel):
