@@ -124,7 +124,8 @@ def fit_parameters(prep: PreparedLog, settings: FusionSettings, window: float = 
     n = min(len(prep.z), max(500, int(window * prep.rate)))
     z = prep.z[:n]
     base = RunSchedule.constant(len(prep.z), prep.omega, prep.contact_law.damping(), settings.unbalance)
-    slope, _ = contact_linearisation(prep, base, settings.replace(statlin_iterations=1, statlin_window=window))
+    slope, _, _ = contact_linearisation(prep, base, settings.replace(statlin_iterations=1, statlin_window=window,
+                                                                     hopper_follows_load=False))
     ratio = slope / prep.contact_law.damping()
     x0 = np.zeros(ss.N_X)
     P0 = np.diag(prep.spread**2)

@@ -42,7 +42,7 @@ from .result import FusionResult
 from .settings import FusionSettings
 from .slip_power import expected_patch_power, expected_slip_power, patch_demand
 from .smoothing import (HARMONIC_PAIRS, STD_BIAS, STD_STATES, WHEEL_PAIRS, RunSchedule, contact_linearisation,
-                        describing_slope, run_pass, segment_functional, stateful_pairs, wheel_covariance)
+                        describing_slope, run_pass, segment_functional, stateful_pairs, wheel_covariance, with_load)
 
 __all__ = ["FusionInputError", "fuse", "prepare", "plan_segments", "fuse_prepared"]
 
@@ -68,22 +68,28 @@ def _run_schedule(sub: PreparedLog, segs, rel, changing, settings, height, start
     law = sub.contact_law
     a0 = sub.offset
     if not segs[0].auger_on:
-        return RunSchedule.constant(n, sub.omega, law.damping(), 0.0, auger_on=False), [(law.damping(), [])]
+        return (RunSchedule.constant(n, sub.omega, law.damping(), 0.0, auger_on=False),
+                [(law.damping(), [], sub.params.m)])
     f_scale = sub.params.m * sub.omega**2 * sub.r_net
     q = sg.unbalance_noise(rel, changing, sub.rate, max(f_scale, 1e3), settings.unbalance, settings.load_window)
     sched = RunSchedule(sub.omega_t, np.full(n, law.damping()), q)
     slopes = np.empty(n)
+    masses = np.empty(n)
     lin = []
     for s in segs:
-        c0, its = None, None
+        c0, its, m0 = None, None, None
         if start is not None:
             sl = slice(s.start, s.end)
-            c0, its = describing_slope(start.xs[sl], start.sd[sl], law), iterations
-        c, hist = contact_linearisation(sub, sched, settings, s.start - a0, s.end - a0, sensor_height=height,
-                                        slope0=c0, iterations=its)
+            i = start.seg_index(s.start)
+            m0 = start.seg_slope[i][2] if i is not None else None
+            c0 = describing_slope(start.xs[sl], start.sd[sl], law if m0 is None else with_load(sub, m0).contact_law)
+            its = iterations
+        c, hist, m = contact_linearisation(sub, sched, settings, s.start - a0, s.end - a0, sensor_height=height,
+                                           slope0=c0, iterations=its, mass0=m0, steady_load=s.kind == "steady_load")
         slopes[s.start - a0:s.end - a0] = c
-        lin.append((c, hist))
-    return RunSchedule(sub.omega_t, slopes, q), lin
+        masses[s.start - a0:s.end - a0] = m
+        lin.append((c, hist, m))
+    return RunSchedule(sub.omega_t, slopes, q, mass=masses if settings.hopper_follows_load else None), lin
 
 
 @dataclasses.dataclass
@@ -107,6 +113,11 @@ class _Fused:
     demand_ratio: np.ndarray | None = None  # (N, 2): (|F| + 2 sd) / mu N of the stuck patch (tyre law; NaN elsewhere)
     run_laws: list = dataclasses.field(default_factory=list)  # per run: the law its filter used
     undetermined: np.ndarray | None = None  # (N, 2) bool: the force's 2 sd exceed UNDETERMINED mu N (tyre law)
+    seg_starts: list = dataclasses.field(default_factory=list)  # first sample of each segment
+
+    def seg_index(self, first: int):
+        """Index of the segment that starts at sample ``first`` (None when there is none)."""
+        return self.seg_starts.index(first) if first in self.seg_starts else None
 
 
 #: A sample's stuck-patch force is undetermined (neither stick nor slide can be told) when 2 sd exceed this
@@ -163,29 +174,21 @@ def fuse_prepared(prep: PreparedLog, settings: FusionSettings, height: float, se
         run_laws.append(law_used)
         sched, lin = _run_schedule(sub, [segs[i] for i in idx], rel[a:b], changing[a:b], settings, height, start,
                                    iterations)
+        # each segment's law carries its hopper load (F_k = (m1 + m2/2) g f, eq. (5))
+        seg_laws = [with_load(sub, lin[k][2]).contact_law if sched.mass is not None else law
+                    for k in range(len(idx))]
         rows, weights = segment_functional([(segs[i].start - a, segs[i].end - a) for i in idx], b - a, dt,
                                            law.stateful)
         m, out, _ = run_pass(sub, sched, settings, rows=rows, weights=weights, sensor_height=height,
-                             coarse=start is not None)
+                             coarse=start is not None, laws=seg_laws)
         model = model or m
         if one_run:  # the run is the log: keep the filter's arrays (an 8 h log's copies would cost 0.5 GB)
             xs, sd, pairs, innov = out.x_smooth, out.std_smooth, out.cov_pairs, out.innov
         else:
             xs[a:b], sd[a:b], pairs[a:b], innov[a:b] = out.x_smooth, out.std_smooth, out.cov_pairs, out.innov
-        for j, (ix, iv) in enumerate(WHEEL_PAIRS):
-            if law.stateful:
-                moments = (out.x_smooth[:, ix], out.x_smooth[:, iv], out.std_smooth[:, ix] ** 2,
-                           out.std_smooth[:, iv] ** 2, out.cov_pairs[:, len(HARMONIC_PAIRS) + j])
-                power[a:b, j], power_sd[a:b, j] = expected_patch_power(*moments, law)
-                force, force_sd = patch_demand(*moments, law)
-                demand_ratio[a:b, j] = (np.abs(force) + 2.0 * force_sd) / law.fk
-                # where 2 sd of the force exceed half the friction limit (the smoother's first samples) the
-                # filter cannot tell stick from slide: undetermined, not sliding
-                undetermined[a:b, j] = 2.0 * force_sd >= UNDETERMINED * law.fk
-                sliding[a:b, j] = (demand_ratio[a:b, j] >= 1.0) & ~undetermined[a:b, j]
-            else:
-                power[a:b, j], power_sd[a:b, j] = expected_slip_power(out.x_smooth[:, iv],
-                                                                      out.std_smooth[:, iv] ** 2, law)
+        for k, i in enumerate(idx):
+            _slip_power(out, slice(segs[i].start - a, segs[i].end - a), a, seg_laws[k], power, power_sd,
+                        (sliding, demand_ratio, undetermined))
         for k, i in enumerate(idx):
             seg_energy[i] = [np.dot(weights[2 * k], power[a:b, 0]), np.dot(weights[2 * k + 1], power[a:b, 1])]
             seg_slope[i] = lin[k] if k < len(lin) else lin[0]
@@ -196,7 +199,31 @@ def fuse_prepared(prep: PreparedLog, settings: FusionSettings, height: float, se
         loglik += out.loglik
         steady.append((out.steady_forward, out.steady_backward))
     return _Fused(xs, sd, pairs, innov, power, power_sd, seg_energy, seg_cov, seg_slope, run_diag, loglik, steady,
-                  model, sliding, demand_ratio, run_laws, undetermined)
+                  model, sliding, demand_ratio, run_laws, undetermined, [s.start for s in segs])
+
+
+def _slip_power(out, sl, a, law, power, power_sd, patch):
+    """Expected slip power of both wheels over ``sl`` of a run (starting at sample ``a``), in place.
+
+    With a stateful law also the stuck patch's demand ratio, sliding and undetermined flags
+    (``patch``: the three (N, 2) arrays of :class:`_Fused`).
+    """
+    g = slice(a + sl.start, a + sl.stop)
+    for j, (ix, iv) in enumerate(WHEEL_PAIRS):
+        if law.stateful:
+            sliding, demand_ratio, undetermined = patch
+            moments = (out.x_smooth[sl, ix], out.x_smooth[sl, iv], out.std_smooth[sl, ix] ** 2,
+                       out.std_smooth[sl, iv] ** 2, out.cov_pairs[sl, len(HARMONIC_PAIRS) + j])
+            power[g, j], power_sd[g, j] = expected_patch_power(*moments, law)
+            force, force_sd = patch_demand(*moments, law)
+            demand_ratio[g, j] = (np.abs(force) + 2.0 * force_sd) / law.fk
+            # where 2 sd of the force exceed a quarter of the friction limit (the smoother's first samples; the
+            # steady filter's are ~1 % of mu N) the filter cannot tell stick from slide: undetermined, not sliding
+            undetermined[g, j] = 2.0 * force_sd >= UNDETERMINED * law.fk
+            sliding[g, j] = (demand_ratio[g, j] >= 1.0) & ~undetermined[g, j]
+        else:
+            power[g, j], power_sd[g, j] = expected_slip_power(out.x_smooth[sl, iv], out.std_smooth[sl, iv] ** 2,
+                                                              law)
 
 
 def energy_totals(f: _Fused) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
@@ -411,7 +438,7 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
     seg_rows = []
     for i, s in enumerate(segs):
         sl = slice(s.start, s.end)
-        c, hist = f.seg_slope[i]
+        c, hist, load = f.seg_slope[i]
         seg_rows.append({
             "start_s": float(prep.t[s.start]), "end_s": float(prep.t[s.end - 1] + 1.0 / prep.rate),
             "kind": s.kind, "auger_on": s.auger_on, "motion": "driving" if s.driving else "standstill", "run": s.run,
@@ -426,6 +453,7 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
             "slip_energy_parameter_std_J": {"wheel_1": float(seg_param[i, 0]), "wheel_3": float(seg_param[i, 1])},
             "slip_energy_std_J": {"wheel_1": float(seg_total[i, 0]), "wheel_3": float(seg_total[i, 1])},
             "filter_contact": f.run_laws[s.run] if s.run < len(f.run_laws) else settings.contact,
+            "model_mixture_mass_kg": float(load) if s.auger_on else float("nan"),
         })
         if f.sliding is not None:
             seg_rows[-1]["patch_sliding_fraction"] = float(np.mean(f.sliding[sl].any(axis=1)))

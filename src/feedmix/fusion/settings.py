@@ -91,6 +91,10 @@ class FusionSettings:
         parameter (longer logs: their opening stretch).
     model_uncertainty : bool
         Fuse the variants and moved parameters at all (False: statistical sigma only).
+    hopper_follows_load : bool
+        The model's hopper carries each segment's fused load: ``m2 = m2 + (mass - m)``
+        (the paper's m2 is the mixer loaded with m; the duty cycle's
+        ``hopper_includes_mixture``).  False: the declared m and m2 throughout.
     """
 
     sensor_height: float | None = None
@@ -128,6 +132,7 @@ class FusionSettings:
     sensor_height_std: float = 0.0
     variant_window: float = 180.0
     model_uncertainty: bool = True
+    hopper_follows_load: bool = True
 
     def process_noise(self) -> ss.ProcessNoise:
         """The process-noise densities as a :class:`~feedmix.fusion.statespace.ProcessNoise`."""

@@ -12,11 +12,13 @@ a fixed point over such passes.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import dynamics as dyn
+from ..params import MixerParams
 from . import kalman
 from . import statespace as ss
 from .inputs import MIN_SAMPLES, PreparedLog
@@ -53,15 +55,20 @@ class RunSchedule:
         Random-walk density of the harmonic states [N^2 s^-1]; raised where the load changes.
     auger_on : bool
         False: no unbalance force (harmonic states held at zero).
+    mass : ndarray, shape (N,), optional
+        Mixture mass the model's hopper carries [kg] (few distinct values: one per
+        load segment; :func:`with_load`); None: the prepared log's parameters.
     """
 
     omega: np.ndarray
     slope: np.ndarray
     unbalance: np.ndarray
     auger_on: bool = True
+    mass: np.ndarray | None = None
 
     def sliced(self, sl) -> "RunSchedule":
-        return RunSchedule(self.omega[sl], self.slope[sl], self.unbalance[sl], self.auger_on)
+        return RunSchedule(self.omega[sl], self.slope[sl], self.unbalance[sl], self.auger_on,
+                           None if self.mass is None else self.mass[sl])
 
     @classmethod
     def constant(cls, n: int, omega: float, slope: float, unbalance: float, auger_on: bool = True):
@@ -74,8 +81,37 @@ def _levels(q):
     return 10.0 ** (np.round(2.0 * np.log10(q)) / 2.0)
 
 
+def with_load(prep: PreparedLog, mass: float) -> PreparedLog:
+    """``prep`` with its hopper carrying ``mass`` [kg] of mixture: ``m = mass``, ``m2 = m2 + (mass - m)``.
+
+    The paper's m2 (7500 kg) is the mixer loaded with m = 4000 kg (the duty cycle's
+    ``hopper_includes_mixture``), so the hopper's inertia and the wheel load, hence
+    F_k = (m1 + m2/2) g f (eq. (5)), follow the load.
+    """
+    p = prep.params
+    if mass == p.m:
+        return prep
+    q = p.replace(m=float(mass), m2=p.m2 + float(mass) - p.m)
+    model = {v: k for k, v in dyn.MODELS.items()}[int(prep.packed[dyn.MODEL])]
+    return dataclasses.replace(prep, params=q, packed=dyn.pack(q, prep.r_net, prep.phase_net, model,
+                                                                dyn.law_name(prep.packed)))
+
+
 def model_bank(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sensor_height: float):
     """The bank of discrete models of a stretch and the model index per sample: ``(F, Q, H, first, index)``."""
+    if sched.mass is not None:
+        # one sub-bank per hopper load (one per load segment)
+        loads, l_idx = np.unique(sched.mass, return_inverse=True)
+        Fs, Qs, H, first, index = [], [], None, None, np.empty(len(sched.mass), dtype=np.int64)
+        for j, m in enumerate(loads):
+            sel = l_idx == j
+            sub = RunSchedule(sched.omega[sel], sched.slope[sel], sched.unbalance[sel], sched.auger_on)
+            F, Q, H, f0, idx = model_bank(with_load(prep, float(m)), sub, settings, sensor_height)
+            index[sel] = idx + sum(len(x) for x in Fs)
+            Fs.append(F)
+            Qs.append(Q)
+            first = first or f0
+        return np.concatenate(Fs), np.concatenate(Qs), H, first, index
     dt = 1.0 / prep.rate
     noise = settings.process_noise()
     if not sched.auger_on or np.ptp(sched.omega) <= settings.speed_bin * np.median(sched.omega):
@@ -102,7 +138,7 @@ GAP_TOL = 1e-6
 
 
 def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl=slice(None), rows=None,
-             weights=None, smooth=True, prior=None, sensor_height=None, coarse=False, gap_cache=True):
+             weights=None, smooth=True, prior=None, sensor_height=None, coarse=False, gap_cache=True, laws=None):
     """Filter (and smoother) over ``prep.z[sl]`` with the models of ``sched`` (per sample of ``prep``).
 
     Parameters
@@ -127,6 +163,9 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
     gap_cache : bool
         Replay the covariances after repeated gaps (:class:`feedmix.fusion.kalman.GapCache`);
         False recomputes them (the reference of the cache).
+    laws : list of ContactLaw, optional
+        The contact law of each segment of ``rows`` (:func:`segment_functional`'s order; each
+        carries its segment's hopper load); ``prep.contact_law`` for all when omitted.
 
     Returns
     -------
@@ -152,10 +191,8 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
     x0, P0 = prior
     T = ss.filter_coordinates(P0)
     functional = None
-    law = prep.contact_law
     if rows is not None:
-        slope = (lambda u: patch_power_slopes(u, law)) if law.stateful else law.slip_power_slope
-        functional = kalman.LinearFunctional(rows, weights, slope)
+        functional = kalman.LinearFunctional(rows, weights, _functional_slope(laws or [prep.contact_law], len(rows)))
     pairs = HARMONIC_PAIRS + (WHEEL_PAIRS if stateful_pairs(settings) else ())
     # With missing samples every gap leaves the steady state, and re-converging to STEADY_TOL takes
     # minutes of log (time and stored covariances: 4.9 GB on an 8 h log with 16 gaps of 1 s); then the
@@ -173,6 +210,19 @@ def run_pass(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, sl
 def stateful_pairs(settings: FusionSettings) -> bool:
     """Whether passes under ``settings`` return the wheels' (deflection, velocity) covariances (:data:`WHEEL_PAIRS`)."""
     return settings.contact in dyn.STATEFUL_LAWS
+
+
+def _functional_slope(laws, n_rows: int):
+    """The slope callable of :func:`segment_functional`'s rows, segment by segment with its own law."""
+    per = n_rows // len(laws)
+
+    def slope(u):
+        out = np.empty_like(u)
+        for k, law in enumerate(laws):
+            r = slice(k * per, (k + 1) * per)
+            out[r] = patch_power_slopes(u[r], law) if law.stateful else law.slip_power_slope(u[r])
+        return out
+    return slope
 
 
 def segment_functional(bounds, n: int, dt: float, stateful: bool = False):
@@ -226,33 +276,100 @@ def describing_slope(x_smooth, std_smooth, law) -> float:
 
 def contact_linearisation(prep: PreparedLog, sched: RunSchedule, settings: FusionSettings, start: int = 0,
                           stop: int | None = None, sensor_height=None, slope0: float | None = None,
-                          iterations: int | None = None) -> tuple[float, list]:
-    """Statistically linearised contact slope c [N s m^-1]: the fixed point of c = sum E[P(v)] / sum E[v^2].
+                          iterations: int | None = None, mass0: float | None = None,
+                          steady_load: bool = True) -> tuple[float, list, float]:
+    """Statistically linearised contact slope c [N s m^-1] and the hopper's load [kg] of a segment.
 
     Iterated on the first ``settings.statlin_window`` seconds of samples
-    ``start:stop``, from the law's slope at rest ``F_k kv``.  Returns the
-    slope and its iterates.
+    ``start:stop``, from the law's slope at rest ``F_k kv`` and the declared
+    mixture mass (or ``slope0``, ``mass0``).  Returns the slope, its iterates
+    and the load.
 
     Notes
     -----
-    Energy-matching statistical linearisation (Gelb, *Applied Optimal
-    Estimation*, 1974, sec. 6.2); for a sinusoidal velocity of amplitude V
-    it is the describing function 2 F_k J1(kv V) / V.
+    The slope is the fixed point of ``c = sum E[P(v)] / sum E[v^2]``:
+    energy-matching statistical linearisation (Gelb, *Applied Optimal
+    Estimation*, 1974, sec. 6.2); for a sinusoidal velocity of amplitude V it
+    is the describing function 2 F_k J1(kv V) / V.  A stateful law (``tyre``)
+    keeps its slope at rest (:func:`describing_slope`).
+
+    With ``settings.hopper_follows_load``, a steady load and the auger on, when the last
+    slope pass's load ``A / (omega^2 R)`` (A the fused unbalance amplitude)
+    leaves the declared one by more than :data:`LOAD_TOLERANCE`, the load is
+    re-fitted as the fixed point of ``m = A(m) / (omega^2 R)`` with the hopper
+    carrying m (:func:`with_load`): the model's inertia must be the loaded
+    mixer's, or a gain error of the response goes into the free unbalance
+    (3100 kg read as 3490 kg, slip +13 %).  The map contracts by about 0.45 per
+    pass; secant steps after the first, the slope updated with each.  A load
+    outside :data:`LOAD_BAND` is not followed (a wrong declared design).
     """
-    law = prep.contact_law
-    if law.stateful:  # the stuck patch is the law's own linearisation (describing_slope)
-        return float(law.damping()), [float(law.damping())]
-    slope = law.damping() if slope0 is None or not np.isfinite(slope0) else float(slope0)
+    slope = None if slope0 is None or not np.isfinite(slope0) else float(slope0)
+    mass = float(prep.params.m if mass0 is None or not np.isfinite(mass0) else mass0)
+    follow = bool(settings.hopper_follows_load and steady_load and sched.auger_on and prep.params.m > 0)
+    law = with_load(prep, mass).contact_law
+    slope = float(law.damping()) if slope is None else slope
     history = [float(slope)]
     stop = len(prep.z) if stop is None else stop
     n = min(stop - start, max(MIN_SAMPLES, int(settings.statlin_window * prep.rate)))
     sl = slice(start, start + n)
-    for _ in range(settings.statlin_iterations if iterations is None else iterations):
-        s = RunSchedule(sched.omega, np.full(len(sched.omega), slope), sched.unbalance, sched.auger_on)
+    iters = settings.statlin_iterations if iterations is None else iterations
+    if law.stateful and not follow:
+        return slope, history, mass
+    lo, hi = LOAD_BAND[0] * prep.params.m, LOAD_BAND[1] * prep.params.m
+
+    def one_pass(c, m):
+        """A coarse pass at slope c and load m: the describing slope and the load its unbalance gives."""
+        s = RunSchedule(sched.omega, np.full(len(sched.omega), c), sched.unbalance, sched.auger_on,
+                        np.full(len(sched.omega), m) if follow else None)
         _, out, _ = run_pass(prep, s, settings, sl, sensor_height=sensor_height, coarse=True)
-        c = describing_slope(out.x_smooth, out.std_smooth, law)
+        c_new = describing_slope(out.x_smooth, out.std_smooth, with_load(prep, m).contact_law)
+        if not follow or prep.r_net <= 0:
+            return c_new, m
+        # the middle three fifths of the window: the pass's ends carry its prior's transient
+        k0, k1 = n // 5, n - n // 5
+        w = sched.omega[sl][k0:k1]
+        amp = np.hypot(out.x_smooth[k0:k1, ss.IFC], out.x_smooth[k0:k1, ss.IFS])
+        return c_new, float(np.mean(amp) / (np.mean(w * w) * prep.r_net))
+
+    g = mass
+    for _ in range(iters):
+        c, g = one_pass(slope, mass)
         if not np.isfinite(c):
             break
         slope = c
         history.append(float(slope))
-    return float(slope), history
+    if not follow or iters == 0 or not np.isfinite(g) or abs(g / mass - 1.0) <= LOAD_TOLERANCE:
+        return float(slope), history, mass
+    if not lo <= g <= hi:
+        # far outside the plausible load: a wrong declared design (half the unbalance) or a load the model
+        # does not hold; the hopper keeps its declared mass and the unbalance check warns
+        return float(slope), history, mass
+    prev = (mass, g)
+    nxt = g
+    for _ in range(LOAD_ITERATIONS):
+        m_try = float(min(max(nxt, lo), hi))
+        c, g_try = one_pass(slope, m_try)
+        if not (np.isfinite(c) and np.isfinite(g_try)):
+            break
+        slope, mass = c, m_try
+        history.append(float(slope))
+        if abs(g_try / m_try - 1.0) <= LOAD_CONVERGED:
+            break
+        k = (g_try - prev[1]) / (m_try - prev[0]) if m_try != prev[0] else 0.0  # slope of m -> A(m) / (omega^2 R)
+        nxt = m_try + (g_try - m_try) / (1.0 - k) if k < 0.9 else g_try           # secant step
+        prev = (m_try, g_try)
+    return float(slope), history, mass
+
+
+#: The loads the hopper may be given, as multiples of the declared mixture mass [-]: the mixture mass's
+#: plausible band in feedmix.params relative to its nominal (3000-4400 kg of 4000 kg).  A fused load
+#: outside it is not followed: a two-way auger declared as the baseline reads as half the load, and the
+#: unbalance check warns of it.
+LOAD_BAND = tuple(x / MixerParams().m for x in MixerParams.spec("m")["plausible"])
+#: A segment's load is re-fitted when its fused mixture mass leaves the declared one by more than this [-]:
+#: a 1 % load error moves the hopper mass by 0.5 % and the slip energy by about 0.6 % (3100 kg read at
+#: 4000 kg: +13 %), within the fusion's parameter interval.
+LOAD_TOLERANCE = 0.01
+#: The load's fixed point is taken as converged within this [-], after at most LOAD_ITERATIONS passes.
+LOAD_CONVERGED = 0.002
+LOAD_ITERATIONS = 4
