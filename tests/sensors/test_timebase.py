@@ -159,3 +159,15 @@ def test_downsampling_low_passes_first():
     assert np.max(np.abs(resid)) < 1e-3
     _, plain, _ = resample(t, {"a": slow + fast}, 50.0, np.array([], int))
     assert np.max(np.abs(plain["a"][core] - np.sin(2 * np.pi * grid[core]))) > 0.4  # the aliasing it prevents
+
+
+def test_points_interpolated_across_a_dropped_sample_are_not_valid():
+    """A dropped sample is bridged by interpolation: the grid point is kept but not valid (not measured)."""
+    from feedmix.sensors.timebase import bridged
+    t = np.array([0.00, 0.02, 0.04, 0.08, 0.10, 0.12])       # the sample at 0.06 s is missing
+    grid = np.arange(7) * 0.02
+    out = bridged(t, grid, 0.02, np.zeros(7, dtype=bool))
+    assert out.tolist() == [False, False, False, True, False, False, False]
+    # a jittery clock (steps 0.9-1.1 periods) bridges nothing
+    tj = np.cumsum(np.r_[0.0, np.tile([0.018, 0.022], 10)])
+    assert not bridged(tj, np.arange(int(tj[-1] / 0.02)) * 0.02, 0.02, np.zeros(int(tj[-1] / 0.02), bool)).any()

@@ -23,7 +23,8 @@ acc_vert    vertical acceleration (up), when present                [m s^-2]
 gyro_x..z   angular velocity about the sensor axes, when present    [rad s^-1]
 omega       auger angular speed, when present                       [rad s^-1]
 V           forward speed, when present                             [m s^-1]
-valid       false inside a gap or where acc_lat is missing          bool
+valid       false inside a gap, across a dropped sample, or where      bool
+            acc_lat is missing
 =========== ======================================================= ===========
 """
 
@@ -41,8 +42,8 @@ from .axes import apply_axes, merge_axes, parse_axes
 from .detect import open_log
 from .rawlog import ReadOptions
 from .text import MAX_BYTES
-from .timebase import DOWNSAMPLING, GAP_FACTOR, GAP_TOLERANCE, LOW_PASS_CUTOFF, LOW_PASS_ORDER, clean, \
-    clock_seconds, find_gaps, periods, resample
+from .timebase import BRIDGED_FACTOR, DOWNSAMPLING, GAP_FACTOR, GAP_TOLERANCE, LOW_PASS_CUTOFF, LOW_PASS_ORDER, \
+    bridged, clean, clock_seconds, find_gaps, periods, resample
 from .units import STANDARD_GRAVITY
 
 #: Normalised column -> unit, in output order.
@@ -170,7 +171,15 @@ def normalise(raw, user_axes: dict, rate: float | None) -> tuple[pd.DataFrame, d
     grid, values, in_gap = resample(t, channels, rate_out, gaps, rate_in=rate_mean)
     del channels, per_period, regular  # the samples live on in values: keep the peak memory down
     filtered = rate_out < DOWNSAMPLING * rate_mean
-    valid = ~in_gap & np.isfinite(values["acc_lat"])
+    # a point interpolated across a dropped sample is not a measurement (timebase.bridged)
+    n_bridged = 0
+    if len(t) > 1:
+        br = bridged(t, grid, step, in_gap)
+        n_bridged = int(br.sum())
+        valid = ~in_gap & ~br & np.isfinite(values["acc_lat"])
+        del br
+    else:
+        valid = ~in_gap & np.isfinite(values["acc_lat"])
 
     data = {"t": grid}
     if t0 is not None:
@@ -205,6 +214,9 @@ def normalise(raw, user_axes: dict, rate: float | None) -> tuple[pd.DataFrame, d
                  "listed": gap_list},
         "samples_out": int(len(grid)),
         "samples_invalid": int((~valid).sum()),
+        "samples_bridged": n_bridged,
+        "bridged_rule": (f"a grid point inside a step longer than {BRIDGED_FACTOR:g} sample periods (a dropped "
+                         "sample) is interpolated, not measured: valid = false"),
         "units": raw.sources,
         "platform": raw.platform,
         "axes": {"used": used, "format_default": raw.default_axes, "given": {**raw.given_axes, **user_axes}},
@@ -236,6 +248,8 @@ def summary_line(report: dict, out: Path | None = None) -> str:
     dropped = sum(report["rows_dropped"].values())
     gaps = report["gaps"]
     gap_text = f"{gaps['count']} gap(s)" + (f" ({gaps['total_s']:.3g} s)" if gaps["count"] else "")
+    if report.get("samples_bridged"):
+        gap_text += f", {report['samples_bridged']} sample(s) bridged (not valid)"
     rate = report["rate_hz"]
     rate_in = rate.get("input", rate["input_median"])
     line = (f"{report['file']}: {report['format']}, {report['rows_read']} rows ({dropped} dropped), "

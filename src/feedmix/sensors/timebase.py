@@ -310,6 +310,45 @@ def low_pass(values: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
     return out
 
 
+#: A grid point inside a step of the clock longer than this many sample periods (a dropped sample, short
+#: of a gap) is interpolated across the missing sample: not a measurement, so not ``valid``.  A jittery
+#: clock's steps (49/59 ms around 54 ms: 1.1 periods) stay below it.
+BRIDGED_FACTOR = 1.5
+
+
+def bridged(t: np.ndarray, grid: np.ndarray, step: float, in_gap: np.ndarray) -> np.ndarray:
+    """Grid points interpolated across a dropped sample: inside a step longer than :data:`BRIDGED_FACTOR` periods.
+
+    A linear interpolation across a missing sample misses the signal's curvature by about
+    ``A (omega dt)^2 / 8``: on a 3 Hz line of 11 m/s^2 at 50 Hz, 0.2 m/s^2, twenty times a
+    MEMS accelerometer's noise, and a Kalman filter would take it as a measurement.
+
+    Parameters
+    ----------
+    t : ndarray
+        Sorted sample times [s].
+    grid : ndarray
+        Output times [s].
+    step : float
+        Sample period [s].
+    in_gap : ndarray of bool
+        Grid points inside a gap (already invalid).
+
+    Examples
+    --------
+    >>> bridged(np.array([0.0, 1.0, 3.0, 4.0]), np.arange(5.0), 1.0, np.zeros(5, bool)).tolist()
+    [False, False, True, False, False]
+    """
+    seg = np.searchsorted(t, grid, side="right")
+    seg -= 1
+    np.clip(seg, 0, len(t) - 2, out=seg)
+    out = (t[seg + 1] - t[seg]) > BRIDGED_FACTOR * step
+    out &= grid > t[seg]
+    out &= grid < t[seg + 1]
+    out &= ~in_gap
+    return out
+
+
 def resample(t: np.ndarray, channels: dict[str, np.ndarray], rate: float, gaps: np.ndarray,
              rate_in: float | None = None):
     """Linear interpolation of ``channels`` onto ``k / rate`` [s], NaN strictly inside the gaps.
