@@ -119,3 +119,17 @@ def test_driving_runs_take_the_rolling_law():
     assert {r["filter_contact"] for r in res.summary["segments"] if r["motion"] == "driving"} == {"rolling"}
     assert "tyre_driving" in res.summary["warning_kinds"]
     assert res.summary["tyre_patch"]["driving_runs_law"] == "rolling"
+
+
+def test_a_sine_fusion_of_a_tyre_log_names_the_law_the_declared_unbalance_fits(standing_tyre_log):
+    design, _, _ = standing_tyre_log
+    log, truth = synthetic_log(STANDING, design, 120.0, rate=100.0, sensor_height=H, noise=AccelNoise(), seed=5,
+                               contact="tyre")
+    res = fuse(log, STANDING, design, FusionSettings(sensor_height=H))      # the default: the paper's sine law
+    s = res.summary
+    assert "unbalance_vs_design" in s["checks_failed"]                       # 63 % of the declared unbalance
+    assert "variant_fits_design" in s["warning_kinds"]
+    assert {"model": "paper", "contact": "tyre"} in s["uncertainty"]["consistent_with_declared_unbalance"]
+    # the sine law's estimate is ~150-450x the truth; its total interval must still reach it
+    est, sd = s["slip_energy_J"]["wheel_1"], s["slip_energy_std_J"]["wheel_1"]
+    assert abs(est - truth["slip_energy"][0]) <= 3.0 * sd

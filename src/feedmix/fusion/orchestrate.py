@@ -387,8 +387,13 @@ def uncertainty(prep: PreparedLog, settings, height, segs, rel, changing, fused)
     margin = best[2] - second[2] if second else float("inf")
     # log-likelihood differences of a few units are noise of the linearisation; 10 is decisive (Kass & Raftery 1995)
     discriminated = bool(spread > 0.05 and margin > 10.0)
+    tol = settings.unbalance_tolerance
+    fits = ([{"model": settings.model, "contact": settings.contact}] if anchored else []) + [
+        {"model": r["model"], "contact": r["contact"]} for r in rows
+        if np.isfinite(r.get("unbalance_vs_design", np.nan)) and abs(r["unbalance_vs_design"] - 1.0) <= tol]
     return {"model_dev": np.array(model_dev), "param_dev": np.array(param_dev), "variants": rows,
             "unbalance_vs_design": main_ratio, "anchored_by_design": anchored,
+            "consistent_with_declared_unbalance": fits,
             "parameters": params_out, "window_s": n_w / prep.rate, "whole_log": whole,
             "preference": {"preferred": {"model": best[0], "contact": best[1]} if discriminated else None,
                            "best_log_likelihood": {"model": best[0], "contact": best[1]},
@@ -470,6 +475,12 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
                          f"({tot_model[j] / max(energy[j], 1e-300):.1%} as a standard deviation) exceeds the "
                          f"statistical sigma ({energy_sd[j] / max(energy[j], 1e-300):.2%}); the reported "
                          "slip_energy_std_J includes it; " + unc_res["preference"]["note"]))
+    if unc_res is not None and not unc_res["anchored_by_design"] and unc_res["consistent_with_declared_unbalance"]:
+        names = ", ".join(f"{v['model']}/{v['contact']}" for v in unc_res["consistent_with_declared_unbalance"])
+        warnings.append(("variant_fits_design", f"the declared design's unbalance fits the variant(s) {names} "
+                         f"(within {settings.unbalance_tolerance:.0%}), not the main {settings.model}/"
+                         f"{settings.contact} ({unc_res['unbalance_vs_design']:.0%}): if the design and load are "
+                         "right, fuse with that model and contact law (-S fusion.model=..., -S fusion.contact=...)"))
     on_rows = [r for r in seg_rows if r["auger_on"]]
     slope_mean = float(np.average([r["contact_slope_N_s_per_m"] for r in on_rows],
                                   weights=[r["end_s"] - r["start_s"] for r in on_rows])) if on_rows else law.damping()
