@@ -134,3 +134,16 @@ def test_simulate_and_paper_take_the_tyre_law(tmp_path):
     assert md["contact"] == "tyre" and md["warnings"] == [] and md["units"]["tyre_force_1"] == "N"
     res = run("paper", "--contact", "tyre", "--duration", "5")
     assert res.exit_code == 0 and "Fig. 3a" in res.output
+
+
+def test_fuse_contact_and_model_are_checked_choices(tmp_path):
+    """An unknown law or model is a one-line usage error (exit 2) naming the option or the -S, nothing written."""
+    log = tmp_path / "log.parquet"
+    log.write_bytes(b"")                                  # never read: the arguments are refused first
+    res = run("fuse", str(log), "--design", "baseline", "--sensor-height", "0.5", "--contact", "foo",
+              "--out", str(tmp_path / "o"))
+    assert res.exit_code == 2 and "'--contact'" in res.output
+    res = run("fuse", str(log), "--design", "baseline", "--sensor-height", "0.5", "-S", "fusion.contact=foo",
+              "--out", str(tmp_path / "o"))
+    assert res.exit_code == 2 and "fusion.contact=foo" in res.output and "known laws" in res.output
+    assert not (tmp_path / "o").exists()

@@ -398,10 +398,15 @@ def _toml_str(value) -> str:
               help="Pipeline definition whose [mixer], [designs] and [fusion] apply; without it the paper's "
                    "parameters and no default sensor height (a log's height is never guessed).")
 @click.option("--calibrate", is_flag=True, help="Fit C2 and f by maximum likelihood first (docs/fusion.md).")
+@click.option("--model", type=click.Choice(["paper", "coupled"]), default=None,
+              help="Model the filter linearises (default: fusion.model, paper).")
+@click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
+              help="Contact law the filter linearises (default: fusion.contact, the paper's sine; tyre: its patch "
+                   "held stuck, for standing mixers; docs/fusion.md).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Output folder for fusion.parquet and fusion.json.")
 @_verbosity
-def fuse(log, design, sensor_height, sets, config, calibrate, out, quiet, verbose):
+def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, out, quiet, verbose):
     """Kalman fusion of an accelerometer log: states, unbalance and slip energy with uncertainties."""
     from .config import find_definition, load_config
     from .designs import get_design
@@ -413,6 +418,7 @@ def fuse(log, design, sensor_height, sets, config, calibrate, out, quiet, verbos
     settings = cfg.fusion_settings
     if sensor_height is not None:
         settings = settings.replace(sensor_height=float(sensor_height))
+    settings = settings.replace(**{k: v for k, v in (("model", model), ("contact", contact)) if v is not None})
     try:
         with lock_if_run_folder(out):
             res, paths = fuse_file(log, cfg.params, get_design(design, cfg.designs), settings, out,

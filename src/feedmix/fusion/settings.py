@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from .. import dynamics as dyn
 from ..errors import ParameterError
 from . import kalman
 from . import statespace as ss
@@ -152,6 +153,12 @@ class FusionSettings:
 def _convert_setting(key, value, default):
     if not isinstance(value, str):
         return value
+    if key == "model" and value not in ss.SUPPORTED_MODELS:
+        raise ParameterError(f"fusion setting 'model': {value!r} cannot be fused; supported models: "
+                             f"{', '.join(ss.SUPPORTED_MODELS)}")
+    if key == "contact" and value not in dyn.CONTACT_LAWS:
+        raise ParameterError(f"fusion setting 'contact': {value!r} is not a contact law; known laws: "
+                             f"{', '.join(dyn.CONTACT_LAWS)}")
     if key in ("model", "contact"):
         return value
     if isinstance(default, bool):
