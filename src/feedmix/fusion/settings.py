@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from .. import dynamics as dyn
 from ..errors import ParameterError
 from . import kalman
 from . import statespace as ss
@@ -91,6 +92,10 @@ class FusionSettings:
         parameter (longer logs: their opening stretch).
     model_uncertainty : bool
         Fuse the variants and moved parameters at all (False: statistical sigma only).
+    hopper_follows_load : bool
+        The model's hopper carries each segment's fused load: ``m2 = m2 + (mass - m)``
+        (the paper's m2 is the mixer loaded with m; the duty cycle's
+        ``hopper_includes_mixture``).  False: the declared m and m2 throughout.
     """
 
     sensor_height: float | None = None
@@ -128,6 +133,7 @@ class FusionSettings:
     sensor_height_std: float = 0.0
     variant_window: float = 180.0
     model_uncertainty: bool = True
+    hopper_follows_load: bool = True
 
     def process_noise(self) -> ss.ProcessNoise:
         """The process-noise densities as a :class:`~feedmix.fusion.statespace.ProcessNoise`."""
@@ -147,6 +153,12 @@ class FusionSettings:
 def _convert_setting(key, value, default):
     if not isinstance(value, str):
         return value
+    if key == "model" and value not in ss.SUPPORTED_MODELS:
+        raise ParameterError(f"fusion setting 'model': {value!r} cannot be fused; supported models: "
+                             f"{', '.join(ss.SUPPORTED_MODELS)}")
+    if key == "contact" and value not in dyn.CONTACT_LAWS:
+        raise ParameterError(f"fusion setting 'contact': {value!r} is not a contact law; known laws: "
+                             f"{', '.join(dyn.CONTACT_LAWS)}")
     if key in ("model", "contact"):
         return value
     if isinstance(default, bool):
