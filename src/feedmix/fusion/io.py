@@ -18,10 +18,10 @@ from .settings import FusionSettings
 
 #: Rows per Parquet row group of fusion.parquet (the project's datasets use 256 000).
 ROW_GROUP = 256_000
-#: Columns of fusion.parquet written with dictionary encoding (few distinct values).  The float columns are
-#: not: on their distinct values a dictionary saves nothing (an 8 h log's file was 418 MiB with it, 363 MiB
-#: without) and cost 2.7 s of the 4.4 s its writing took.
-DICTIONARY_COLUMNS = ("segment", "auger_on")
+#: Columns of fusion.parquet written with dictionary encoding (few distinct values; ``auger_on`` is boolean,
+#: bit-packed anyway).  The float columns are not: on their distinct values a dictionary saves nothing (an
+#: 8 h log's file was 418 MiB with it, 363 MiB without) and cost 2.7 s of the 4.4 s its writing took.
+DICTIONARY_COLUMNS = ("segment",)
 
 
 def read_log(path) -> pd.DataFrame:
@@ -105,8 +105,6 @@ def _huge_pages(enabled: bool) -> bool | None:
     14.7 s with every array mmapped).  Later passes over the arrays ran as fast either way.  None
     (nothing changed) where NumPy has no such switch.
     """
-    import numpy as np
-
     core = getattr(np, "_core", None) or getattr(np, "core", None)  # NumPy 2 / 1
     try:
         return bool(core.multiarray._set_madvise_hugepage(bool(enabled)))
