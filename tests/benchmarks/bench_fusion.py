@@ -14,7 +14,9 @@ Measured side by side in the same run, medians of ``--repeats`` runs:
   each multiple of it that leaves the gap inside the log;
 * the reference: one filterpy ``KalmanFilter`` predict/update loop plus
   ``rts_smoother`` of the same state size (11 states, 1 channel) on
-  ``--ref-samples`` samples, scaled per sample to the log.
+  ``--ref-samples`` samples, scaled per sample to the log; one run after each
+  pair of ``feedmix fuse`` runs, so that the machine's load (shared) hits both
+  sides of the ratio alike.
 
 Requirements: the whole command >= 25x faster than the reference scaled to the
 log, peak memory < 1.5 GB, gaps costing <= 20 %.  Not collected by pytest (the
@@ -96,16 +98,6 @@ def main(argv=None):
           f"{len(starts)} gaps of {gap_len} samples in the gapped copy (every {a.gap_every:g} s); "
           f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
-    _fuse_command(full, work / "warm")  # compile and cache the kernels (not timed)
-    runs, runs_g = [], []
-    for i in range(a.repeats):  # interleaved: a change of the machine's load hits both cases alike
-        runs.append(_fuse_command(full, work / f"out{i}"))
-        runs_g.append(_fuse_command(gap_path, work / f"outg{i}"))
-    med = statistics.median(r[0] for r in runs)
-    med_g = statistics.median(r[0] for r in runs_g)
-    peak = max(r[1] for r in runs + runs_g)
-    codes = sorted({r[2] for r in runs + runs_g})
-
     # the reference: filterpy on the same state size (the filter model of this log), scaled per sample
     settings = FusionSettings(sensor_height=0.5)
     prep = prepare(log.iloc[:60_000], params, "baseline", settings)
@@ -113,9 +105,22 @@ def main(argv=None):
     model, _, (x0, P0) = run_pass(prep, sched, settings, slice(0, 60_000), smooth=True)
     T = ss.filter_coordinates(P0)
     zz = log["acc_lat"].to_numpy()[: a.ref_samples, None]
-    med_ref, runs_r = median_time(
-        lambda: kalman.reference_filter_smoother(model.F, model.Q, model.H, prep.R, zz, x0, P0, transform=T,
-                                                 update_first=True), a.repeats, warmup=0)
+
+    def reference():
+        kalman.reference_filter_smoother(model.F, model.Q, model.H, prep.R, zz, x0, P0, transform=T,
+                                         update_first=True)
+
+    _fuse_command(full, work / "warm")  # compile and cache the kernels (not timed)
+    runs, runs_g, runs_r = [], [], []
+    for i in range(a.repeats):  # interleaved: a change of the machine's load hits all three alike
+        runs.append(_fuse_command(full, work / f"out{i}"))
+        runs_g.append(_fuse_command(gap_path, work / f"outg{i}"))
+        runs_r.append(median_time(reference, 1, warmup=0)[0])
+    med = statistics.median(r[0] for r in runs)
+    med_g = statistics.median(r[0] for r in runs_g)
+    med_ref = statistics.median(runs_r)
+    peak = max(r[1] for r in runs + runs_g)
+    codes = sorted({r[2] for r in runs + runs_g})
     ref_full = med_ref / a.ref_samples * n
 
     print(f"feedmix fuse (whole command), complete log: median {med:.2f} s "
@@ -123,7 +128,8 @@ def main(argv=None):
     print(f"feedmix fuse (whole command), {len(starts)} gaps of {a.gap_length:g} s: median {med_g:.2f} s "
           f"({', '.join(f'{r[0]:.2f}' for r in runs_g)})")
     print(f"filterpy KalmanFilter + rts_smoother: median {med_ref:.2f} s for {a.ref_samples} samples "
-          f"({med_ref / a.ref_samples * 1e6:.1f} us/sample) -> {ref_full:.0f} s scaled to {n} samples")
+          f"({', '.join(f'{r:.2f}' for r in runs_r)}; {med_ref / a.ref_samples * 1e6:.1f} us/sample) "
+          f"-> {ref_full:.0f} s scaled to {n} samples")
     print(f"ratio filterpy / feedmix fuse: {ref_full / med:.1f}x (complete log), {ref_full / med_g:.1f}x (with gaps)"
           f"   [requirement >= 25x: {'met' if ref_full / med >= 25 else 'NOT met'}]")
     print(f"gaps cost: {med_g / med - 1:+.1%}   [requirement <= 20 %: {'met' if med_g / med <= 1.2 else 'NOT met'}]")
