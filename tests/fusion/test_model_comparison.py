@@ -83,3 +83,21 @@ def test_calibration_not_identified_is_not_applied(case, tmp_path):
     assert cal["used"] is False and cal["identified"] is False and cal["params_used"] == {"C2": p.C2, "f": p.f}
     assert "fit_not_identified" in js["checks_failed"]
     assert js["slip_energy_J"] == plain.summary["slip_energy_J"]
+
+
+def test_spectrum_bridges_dropped_samples_but_not_gaps():
+    from feedmix.fusion.model_comparison import _fill_short_holes, _psd
+    rate = 50.0
+    t = np.arange(3000) / rate
+    x = np.sin(2 * np.pi * 0.5 * t)
+    holed = x.copy()
+    holed[[400, 1500, 1501]] = np.nan               # dropped samples (not valid after ingest)
+    filled = _fill_short_holes(holed)
+    assert np.all(np.isfinite(filled))
+    # linear interpolation over one or two samples of a 0.5 Hz line: error below (omega dt)^2 / 8 ~ 5e-4 of A
+    assert np.max(np.abs(filled - x)) < 5e-4
+    f, p = _psd(holed, rate, 1024)
+    assert p is not None and f[np.argmax(p)] == pytest.approx(0.5, abs=rate / 1024)
+    gap = x.copy()
+    gap[1000:1010] = np.nan                          # a real gap stays a gap
+    assert np.isnan(_fill_short_holes(gap)[1000:1010]).all()

@@ -10,8 +10,31 @@ from ..simulate import simulate
 from .inputs import valid_channel
 
 
+#: Holes of at most this many samples (dropped samples, not measured: feedmix.sensors.timebase.bridged) are
+#: filled by linear interpolation for the spectrum only: a spectral estimate over minutes does not see them.
+SPECTRUM_FILL = 3
+
+
+def _fill_short_holes(x, longest: int = SPECTRUM_FILL):
+    """``x`` with runs of at most ``longest`` missing samples between finite ones filled linearly."""
+    bad = ~np.isfinite(x)
+    if not bad.any():
+        return x
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(np.int8), [0]])))
+    out = x.copy()
+    idx = np.arange(len(x))
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a <= longest and a > 0 and b < len(x):
+            out[a:b] = np.interp(idx[a:b], [a - 1, b], [x[a - 1], x[b]])
+    return out
+
+
 def _psd(x, rate, nper):
-    """Welch PSD averaged over the gap-free runs of ``x`` at least ``nper`` long (weighted by length)."""
+    """Welch PSD averaged over the gap-free runs of ``x`` at least ``nper`` long (weighted by length).
+
+    Holes of up to :data:`SPECTRUM_FILL` samples are filled first.
+    """
+    x = _fill_short_holes(np.asarray(x, dtype=float))
     good = np.isfinite(x)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], good.astype(np.int8), [0]])))
     acc, wsum, f = None, 0, None

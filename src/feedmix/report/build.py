@@ -550,7 +550,10 @@ def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
             sec.blocks.append(Para("The fusion summary holds no model-vs-measurement data (its 'model_comparison' "
                                    "key), so the spectra and the slip energy against the model are not shown.",
                                    "note"))
-        if cmp_ is not None:
+        if cmp_ is not None and cmp_.get("psd_measured") is None:
+            sec.blocks.append(Para("The log has no stretch without gaps long enough for a spectrum (about 20 s), "
+                                   "so the spectra are not shown.", "note"))
+        if cmp_ is not None and cmp_.get("psd_measured") is not None:
             sec.blocks.append(fig(f"{lg.stem}_spectra", fg.spectra(cmp_, lg.stem),
                                   "Power spectral density of the lateral acceleration: the log against the model "
                                   "simulated at the fused auger speed and seen by the same sensor (gravity term "
