@@ -544,6 +544,17 @@ def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
                                             f"{diag.get('nis_confidence', 0.95):.0%}); mean NIS per channel "
                                             f"{num(diag.get('nis_mean_per_dof'))} (expected 1)"],
                     ["filter diverged", "yes" if diag.get("diverged") else "no"]]
+            rows.insert(4, ["model and contact law", f"{s.get('model', '?')} / {s.get('contact', '?')}"])
+            patch = s.get("tyre_patch")
+            if patch:
+                rows.append(["tyre patch (held stuck in the filter)",
+                             f"may slide {patch.get('sliding_fraction', float('nan')):.1%} of the standstill "
+                             f"time; peak demand {num(patch.get('peak_demand_ratio'))} × µN"])
+            unc = s.get("uncertainty") or {}
+            fits = unc.get("consistent_with_declared_unbalance")
+            if fits is not None:
+                rows.append(["variants the declared unbalance fits",
+                             ", ".join(f"{v['model']}/{v['contact']}" for v in fits) or "none"])
             sec.blocks.append(Table(["fusion", ""], rows, "Fusion summary", small=True))
         cmp_ = _comparison(lg.summary)
         if cmp_ is None and s:
