@@ -133,3 +133,16 @@ def test_a_sine_fusion_of_a_tyre_log_names_the_law_the_declared_unbalance_fits(s
     # the sine law's estimate is ~150-450x the truth; its total interval must still reach it
     est, sd = s["slip_energy_J"]["wheel_1"], s["slip_energy_std_J"]["wheel_1"]
     assert abs(est - truth["slip_energy"][0]) <= 3.0 * sd
+
+
+def test_a_driving_tyre_log_is_flagged_not_silent():
+    """The filter cannot carry the rolling patch's relaxation: such a log is flagged (exit-1 kinds), never quiet."""
+    p = MixerParams()                                   # V = 1.4 m/s
+    log, truth = synthetic_log(p, "baseline", 60.0, rate=100.0, sensor_height=H, noise=AccelNoise(), seed=8,
+                               contact="tyre")
+    log["V"] = p.V
+    res = fuse(log, p, "baseline", FusionSettings(sensor_height=H, contact="tyre"))
+    s = res.summary
+    # measured: slip energy +124 % with the unbalance at 64 % of the declared design's
+    assert "unbalance_vs_design" in s["checks_failed"]
+    assert "tyre_driving" in s["warning_kinds"]
