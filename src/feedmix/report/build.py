@@ -544,13 +544,27 @@ def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
                                             f"{diag.get('nis_confidence', 0.95):.0%}); mean NIS per channel "
                                             f"{num(diag.get('nis_mean_per_dof'))} (expected 1)"],
                     ["filter diverged", "yes" if diag.get("diverged") else "no"]]
+            rows.insert(4, ["model and contact law", f"{s.get('model', '?')} / {s.get('contact', '?')}"])
+            patch = s.get("tyre_patch")
+            if patch:
+                rows.append(["tyre patch (held stuck in the filter)",
+                             f"may slide {patch.get('sliding_fraction', float('nan')):.1%} of the standstill "
+                             f"time; peak demand {num(patch.get('peak_demand_ratio'))} × µN"])
+            unc = s.get("uncertainty") or {}
+            fits = unc.get("consistent_with_declared_unbalance")
+            if fits is not None:
+                rows.append(["variants the declared unbalance fits",
+                             ", ".join(f"{v['model']}/{v['contact']}" for v in fits) or "none"])
             sec.blocks.append(Table(["fusion", ""], rows, "Fusion summary", small=True))
         cmp_ = _comparison(lg.summary)
         if cmp_ is None and s:
             sec.blocks.append(Para("The fusion summary holds no model-vs-measurement data (its 'model_comparison' "
                                    "key), so the spectra and the slip energy against the model are not shown.",
                                    "note"))
-        if cmp_ is not None:
+        if cmp_ is not None and cmp_.get("psd_measured") is None:
+            sec.blocks.append(Para("The log has no stretch without gaps long enough for a spectrum (about 20 s), "
+                                   "so the spectra are not shown.", "note"))
+        if cmp_ is not None and cmp_.get("psd_measured") is not None:
             sec.blocks.append(fig(f"{lg.stem}_spectra", fg.spectra(cmp_, lg.stem),
                                   "Power spectral density of the lateral acceleration: the log against the model "
                                   "simulated at the fused auger speed and seen by the same sensor (gravity term "
