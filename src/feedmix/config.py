@@ -530,7 +530,7 @@ def load_config(path: str | Path | None, overrides=(), require_cycle: bool = Tru
         merged = deep_merge(merged, key_path, value)
     try:
         return from_dict(merged, path, require_cycle)
-    except FeedmixError as exc:
+    except FeedmixError:
         blame = _blame_override(raw, overrides, path, require_cycle) if overrides else None
         if blame is None:
             raise

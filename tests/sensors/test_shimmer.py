@@ -1,6 +1,7 @@
 """Shimmer / Consensys: sep= line, units row, trailing delimiter, epoch ms in E12 notation, duplicates."""
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -66,3 +67,12 @@ def test_cal_columns_with_an_unknown_unit_are_told_so_not_export_cal(write):
             "1.5E12,1,2\n1.50000001E12,1,2\n")
     with pytest.raises(InputFileError, match=r"accelerometer unit 'furlong/fortnight' in the units row is not known"):
         ingest_file(write("odd.csv", text))
+
+
+@pytest.mark.parametrize("unit", ["fortnights", "min", "m/(s^2)"])
+def test_timestamp_unit_that_is_not_s_ms_us_ns_is_one_line_with_its_place(write, unit):
+    text = (f'"sep=;"\nS_Timestamp_Unix_CAL;S_Accel_LN_X_CAL;S_Accel_LN_Y_CAL;\n{unit};m/(s^2);m/(s^2);\n'
+            "1;0.1;0.2;\n2;0.1;0.2;\n3;0.1;0.2;\n")
+    with pytest.raises(InputFileError, match=rf"line 3, column 'S_Timestamp_Unix_CAL': time unit '{re.escape(unit)}' "
+                                             r"in the units row is not one of s, ms, us, ns"):
+        ingest_file(write("t.csv", text))

@@ -501,7 +501,7 @@ def speed_bins(omega: np.ndarray, dt: float, rel_width: float = 5e-4, tau: float
     width = max(rel_width * float(np.median(omega)), 1e-12)
     lo = float(np.min(omega)) - 2 * width
     idx = np.empty(len(omega), dtype=np.int64)
-    nb = _noise_shaped_bins(omega, lo, width, dt, tau, idx)
+    _noise_shaped_bins(omega, lo, width, dt, tau, idx)
     used, inv = np.unique(idx, return_inverse=True)
     return lo + used * width, inv.astype(np.int64)
 

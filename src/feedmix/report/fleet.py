@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .document import Headline, Para, Section, Table
+from .document import Para, Section, Table
 from . import fleet_figures as ff
 
 
