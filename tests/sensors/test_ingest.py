@@ -264,3 +264,12 @@ def test_zip_archive_is_told_to_be_unzipped(tmp_path):
         f.writestr("Accelerometer.csv", "time,seconds_elapsed,z,y,x\n")
     res = run("ingest", z, "--out", tmp_path / "o")
     assert res.exit_code == 2 and "is a zip archive" in res.stderr and "unzip it" in res.stderr
+
+
+def test_cli_format_choices_are_the_registered_readers():
+    from feedmix.cli import main as cli_main
+    from feedmix.sensors.detect import FORMATS
+
+    ingest = cli_main.commands["ingest"]
+    fmt = next(p for p in ingest.params if p.name == "fmt")
+    assert tuple(fmt.type.choices) == FORMATS

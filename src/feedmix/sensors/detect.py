@@ -21,15 +21,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputFileError, ParameterError
-from . import arduino, can, mapping, matlab, phyphox, sensorlogger, shimmer, xsens
+from . import arduino, can, mapping, matlab, phyphox, picoquake, sensorlogger, shimmer, xsens
 from .rawlog import Head
 from .text import MAX_BYTES, open_source, read_bytes
 
 #: Format name -> reader module.
-READERS = {m.NAME: m for m in (phyphox, sensorlogger, matlab, xsens, shimmer, arduino, mapping)}
+READERS = {m.NAME: m for m in (phyphox, sensorlogger, matlab, xsens, shimmer, picoquake, arduino, mapping)}
 
 #: Order in which auto-detection breaks ties (``mapping`` is never detected).
-DETECT_ORDER = ("shimmer", "xsens", "sensorlogger", "phyphox", "matlab", "arduino")
+DETECT_ORDER = ("shimmer", "xsens", "picoquake", "sensorlogger", "phyphox", "matlab", "arduino")
 
 #: Names accepted by ``--format``.
 FORMATS = ("auto", *READERS)

@@ -267,6 +267,28 @@ def write_descriptive_loggers(rng):
     (HERE / "logger_units_in_comment.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
+def write_picoquake(rng):
+    """PLab PicoQuake acquisition: five # lines, count (one sample skipped), a_* in g, g_* in deg/s.
+
+    The first three rows carry the gyroscope's full-scale value, as the maker's own sample file does
+    while the sensor starts up (clipped). 100 Hz, 40 counts, count 20 missing (so 39 rows).
+    """
+    lines = ["# PLab PicoQuake Data",
+             "# Time: 2024-05-01 09:30:00.125000, Device: 7F3A (E6614103E7654321), FW: 1.0.0",
+             "# Num. samples: 39, Duration: 0.39 s",
+             "# Config: data_rate = 100.0 Hz, filter = 42 Hz, acc_range = 4 g, gyro_range = 250.0 dps",
+             "# Integrity: False, Skipped samples: 1",
+             "count,a_x,a_y,a_z,g_x,g_y,g_z"]
+    for k in range(N):
+        if k == 20:
+            continue
+        t = k / RATE
+        gyro = "-249.99998474121094,-249.99998474121094,-249.99998474121094" if k < 3 else \
+            f"{rng.normal(0, 0.2)!r},{rng.normal(0, 0.2)!r},{2.5 + rng.normal(0, 0.2)!r}"
+        lines.append(f"{k},{0.3 / G + rng.normal(0, 1e-4)!r},{float(signal(t) / G)!r},{1 + rng.normal(0, 1e-4)!r},{gyro}")
+    (HERE / "picoquake_acquisition.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
 if __name__ == "__main__":
     rng = np.random.default_rng(20240501)
     write_phyphox(rng)
@@ -283,3 +305,4 @@ if __name__ == "__main__":
     write_matlab_struct(rng15)
     write_shimmer_four_rows(rng15)
     write_descriptive_loggers(rng15)
+    write_picoquake(np.random.default_rng(12))
