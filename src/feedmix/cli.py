@@ -184,7 +184,7 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
               help="Folder for <stem>.parquet and <stem>.ingest.json.")
 @click.option("--format", "fmt", default="auto", show_default=True,
               type=click.Choice(["auto", "phyphox", "sensorlogger", "matlab", "xsens", "shimmer", "picoquake",
-                                     "arduino", "mapping"]),
+                                     "physicstoolbox", "arduino", "mapping"]),
               help="Logger format (auto: detected from the file's first lines).")
 @click.option("--map", "mapping", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="TOML column mapping for any other CSV (see docs/ingest.md).")

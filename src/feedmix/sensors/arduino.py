@@ -109,18 +109,19 @@ def read(src, options) -> RawLog:
         clock = Clock("counter", None, np.arange(len(table.lines), dtype=np.float64), tick=1.0 / rate_in)
         notes.append(f"no time column: rows taken as samples at {rate_in:g} Hz")
     else:
-        clock = _clock(path, table, time_col, time_unit)
+        clock = logger_clock(path, table, time_col, time_unit)
     return RawLog(NAME, path, channels, clock, table.lines, sources, DEFAULT_AXES, rows_read=len(table.lines),
                   dropped=dict(table.dropped), notes=notes, rate=rate,
                   variant={"delimiter": DELIMITER_NAMES.get(table.delimiter, table.delimiter),
                            "metadata": meta})
 
 
-_TIME_OF_DAY = re.compile(r"^(\d{1,2}):(\d{2}):(\d{2}(?:[.,]\d+)?)$")
+#: ``HH:MM:SS``, with a fraction after ``.``, ``,`` or ``:`` (Physics Toolbox writes ``13:05:10:250``).
+_TIME_OF_DAY = re.compile(r"^(\d{1,2}):(\d{2}):(\d{2}(?:[.,:]\d+)?)$")
 
 
-def _clock(path, table, col, unit_text):
-    """The clock of the time column: numbers (in their unit or an epoch by size), times of day or date-times."""
+def logger_clock(path, table, col, unit_text):
+    """The clock of a logger's time column: numbers (in their unit or an epoch by size), times of day or date-times."""
     ints = table.integers(col)
     if ints is None:
         s = table.strings(col).str.strip()
@@ -147,7 +148,7 @@ def _seconds_of_day(path, table, col, cells) -> np.ndarray:
         raise InputFileError(path, f"not a time of day (HH:MM:SS): {cells.iloc[i]!r}", line=int(table.lines[i]),
                              column=col)
     sec = (parts[0].astype(float) * 3600 + parts[1].astype(float) * 60
-           + parts[2].str.replace(",", ".", regex=False).astype(float)).to_numpy()
+           + parts[2].str.replace("[,:]", ".", regex=True).astype(float)).to_numpy()
     jumps = np.r_[0.0, np.diff(np.nan_to_num(sec, nan=0.0))] < -43_200.0  # back by more than 12 h: midnight
     return sec + 86_400.0 * np.cumsum(jumps)
 

@@ -21,15 +21,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputFileError, ParameterError
-from . import arduino, can, mapping, matlab, phyphox, picoquake, sensorlogger, shimmer, xsens
+from . import arduino, can, mapping, matlab, phyphox, physicstoolbox, picoquake, sensorlogger, shimmer, xsens
 from .rawlog import Head
 from .text import MAX_BYTES, open_source, read_bytes
 
 #: Format name -> reader module.
-READERS = {m.NAME: m for m in (phyphox, sensorlogger, matlab, xsens, shimmer, picoquake, arduino, mapping)}
+READERS = {m.NAME: m for m in (phyphox, sensorlogger, matlab, xsens, shimmer, picoquake, physicstoolbox, arduino,
+                                mapping)}
 
 #: Order in which auto-detection breaks ties (``mapping`` is never detected).
-DETECT_ORDER = ("shimmer", "xsens", "picoquake", "sensorlogger", "phyphox", "matlab", "arduino")
+DETECT_ORDER = ("shimmer", "xsens", "picoquake", "sensorlogger", "phyphox", "matlab", "physicstoolbox", "arduino")
 
 #: Names accepted by ``--format``.
 FORMATS = ("auto", *READERS)

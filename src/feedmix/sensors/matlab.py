@@ -61,14 +61,20 @@ def _sensor_key(text: str) -> str | None:
 
 
 def sniff(head) -> int:
-    """3 for a timestamp column with ``X, Y, Z`` (bare or ``X_Acceleration``), or MATLAB's datetimes below a header."""
+    """3 for ``Timestamp`` with ``X, Y, Z`` (bare or ``X_Acceleration``), 2 for MATLAB's datetimes below a header
+    or lower-case ``time, x, y, z`` in a file whose name says the sensor."""
     first = head.first()
     names = _names(first)
     lower = {c.lower() for c in names}
-    if _time_column(names) is None:
+    time = _time_column(names)
+    if time is None:
         return 0
     if {"x", "y", "z"} <= lower:
-        return 3
+        # MATLAB writes Timestamp and X, Y, Z as named in the timetable; a lower-case 'time,x,y,z' is any
+        # tool's, and is MATLAB's only when its time column or file name says the sensor
+        if "timestamp" in tokens(time) and {"X", "Y", "Z"} <= {c.strip() for c in names}:
+            return 3
+        return 2 if _sensor_key(time) or _sensor_key(head.stem) else 0
     if any(re.fullmatch(r"[xyz]_(acceleration|angularvelocity)", c) for c in lower):
         return 3
     i = head.lines.index(first)

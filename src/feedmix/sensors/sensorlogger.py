@@ -64,9 +64,17 @@ def _names(head_line: str) -> list[str]:
 
 
 def sniff(head) -> int:
-    """3 for a header with ``time`` or ``seconds_elapsed`` and the axes x, y, z."""
+    """3 for ``seconds_elapsed`` with the axes x, y, z; 2 for ``time`` and x, y, z in a file named after a sensor.
+
+    A bare ``time,x,y,z`` header is written by many tools (edited exports of other apps among them), so
+    without ``seconds_elapsed`` it counts only when the file carries a Sensor Logger sensor's name.
+    """
     names = set(_names(head.first()))
-    return 3 if bool({"time", "seconds_elapsed"} & names) and {"x", "y", "z"} <= names else 0
+    if not {"x", "y", "z"} <= names:
+        return 0
+    if "seconds_elapsed" in names:
+        return 3
+    return 2 if "time" in names and any(key in head.stem for key in SENSORS) else 0
 
 
 def recording_metadata(path) -> dict | None:

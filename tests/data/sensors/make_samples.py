@@ -289,6 +289,37 @@ def write_picoquake(rng):
     (HERE / "picoquake_acquisition.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
+def write_physicstoolbox(rng):
+    """Physics Toolbox Sensor Suite: the g-force meter (g, seconds from the start), and a multi record.
+
+    The multi record has the app's time of day with milliseconds after a colon (23:59:59:990 onwards, so
+    the clock passes midnight), the g-force meter and the linear accelerometer on the same rows and the
+    gyroscope on rows of its own, 2 ms after each.
+    """
+    lines = ["time,gFx,gFy,gFz,TgF"]
+    for k in range(N):
+        t = k / RATE + 0.003
+        gx, gy, gz = -signal(t) / G, 0.3 / G + rng.normal(0, 1e-4), 1 + rng.normal(0, 1e-4)
+        lines.append(f"{t:.3f},{gx:.5f},{gy:.5f},{gz:.5f},{np.sqrt(gx * gx + gy * gy + gz * gz):.5f}")
+    (HERE / "physicstoolbox_gforce.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+    lines = ["time,gFx,gFy,gFz,TgF,ax,ay,az,aT,wx,wy,wz,wT"]
+    start = 23 * 3600 + 59 * 60 + 59.99
+    for k in range(N):
+        for extra, row in ((0.0, "acc"), (0.002, "gyro")):
+            s = (start + k / RATE + extra) % 86400
+            hh, mm, ss = int(s // 3600), int(s % 3600 // 60), s % 60
+            clock = f"{hh:02d}:{mm:02d}:{int(ss):02d}:{int(round((ss % 1) * 1000)) % 1000:03d}"
+            t = k / RATE
+            if row == "acc":
+                lat = signal(t)
+                lines.append(f"{clock},{-lat / G:.5f},{0.3 / G:.5f},1.00000,1.00000,{-lat:.4f},0.3000,0.0000,"
+                             f"{abs(lat):.4f},,,,")
+            else:
+                lines.append(f"{clock},,,,,,,,,0.0100,0.0200,{0.03 + rng.normal(0, 1e-3):.4f},0.0374")
+    (HERE / "physicstoolbox_multi_record.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
 if __name__ == "__main__":
     rng = np.random.default_rng(20240501)
     write_phyphox(rng)
@@ -306,3 +337,4 @@ if __name__ == "__main__":
     write_shimmer_four_rows(rng15)
     write_descriptive_loggers(rng15)
     write_picoquake(np.random.default_rng(12))
+    write_physicstoolbox(np.random.default_rng(13))
