@@ -262,8 +262,12 @@ def test_zip_archive_is_told_to_be_unzipped(tmp_path):
     z = tmp_path / "2024-05-01_12-20-00.zip"
     with zipfile.ZipFile(z, "w") as f:
         f.writestr("Accelerometer.csv", "time,seconds_elapsed,z,y,x\n")
+        f.writestr("Metadata.csv", "version\n")
+        f.writestr("evil\nname.csv", "")
     res = run("ingest", z, "--out", tmp_path / "o")
-    assert res.exit_code == 2 and "is a zip archive" in res.stderr and "unzip it" in res.stderr
+    assert res.exit_code == 2 and "unzip it" in res.stderr
+    assert "is a zip archive holding Accelerometer.csv, Metadata.csv, evil?name.csv, not a CSV" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 2  # the error and the summary line
 
 
 def test_cli_format_choices_are_the_registered_readers():

@@ -18,6 +18,8 @@ is parsed (:mod:`.text`).
 
 from __future__ import annotations
 
+import itertools
+import zipfile
 from pathlib import Path
 
 from ..errors import InputFileError, ParameterError
@@ -65,6 +67,26 @@ def detect(head: Head) -> str:
                                     "(see docs/ingest.md)", line=head.lines.index(first) + 1 if first else None)
 
 
+#: Names of a zip archive's members shown in the error.
+ZIP_NAMES_SHOWN = 4
+
+
+def _zip_contents(path: Path) -> str:
+    """`` holding A.csv, B.csv, ...`` for a zip archive's CSV members (or all members), or '' if unreadable."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = [i.filename for i in itertools.islice(z.infolist(), 1000) if not i.is_dir()]
+    except (OSError, zipfile.BadZipFile, ValueError):
+        return ""
+    names = ["".join(c if c.isprintable() else "?" for c in n)[:60] for n in names]  # the error stays one line
+    csvs = [n for n in names if n.lower().endswith((".csv", ".txt"))] or names
+    if not csvs:
+        return ""
+    shown = ", ".join(csvs[:ZIP_NAMES_SHOWN]) + (f" and {len(csvs) - ZIP_NAMES_SHOWN} more"
+                                                if len(csvs) > ZIP_NAMES_SHOWN else "")
+    return f" holding {shown}"
+
+
 def open_log(path: Path, fmt: str = "auto", max_bytes: int = MAX_BYTES):
     """``(format name, reader module, source)`` for ``path``, after the checks every file gets."""
     path = Path(path)
@@ -73,9 +95,10 @@ def open_log(path: Path, fmt: str = "auto", max_bytes: int = MAX_BYTES):
     magic = read_bytes(path, max_bytes, limit=16)
     can.check_bytes(path, magic)
     if magic.startswith(b"PK\x03\x04"):
-        raise InputFileError(path, "is a zip archive (a Sensor Logger recording, or an Excel .xlsx file), not a "
-                                   "CSV: unzip it and ingest the sensor's CSV (e.g. TotalAcceleration.csv, with "
-                                   "Metadata.csv beside it), or export the sheet as CSV")
+        raise InputFileError(path, f"is a zip archive{_zip_contents(path)}, not a CSV: unzip it and ingest the "
+                                   "sensor's CSV (a Sensor Logger recording: e.g. TotalAcceleration.csv, with "
+                                   "Metadata.csv beside it; a phyphox export: Raw Data.csv), or export an Excel "
+                                   "sheet as CSV")
     src = open_source(path, max_bytes)
     if not any(ln.strip() for ln in src.lines):
         raise InputFileError(path, "file is empty (blank lines only)")
