@@ -105,3 +105,11 @@ def test_tyre_parameters_and_their_stiffnesses():
         p.replace(tyre_contact_half_length=0.6)
     with pytest.raises(ParameterError, match="'tyre_damping'"):
         p.replace(tyre_damping=0.0)
+
+
+def test_sensor_format_is_checked_when_the_definition_is_read():
+    # a misspelt format stops the run before any stage writes, not in the ingest stage
+    with pytest.raises(ConfigError, match=r"sensors.format = 'phyfox'; expected one of auto, phyphox, .*picoquake"):
+        load_config(None, ['sensors.format="phyfox"'], require_cycle=False)
+    assert load_config(None, ['sensors.format="physicstoolbox"'], require_cycle=False).sensors["format"] == \
+        "physicstoolbox"

@@ -266,6 +266,10 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
             raise ConfigError(f"{where}: sensors.logs[{i}] = {log!r} must be a file path string")
         if not cfg.resolve(log).is_file():
             raise ConfigError(f"{where}: sensors.logs[{i}] = {log!r}: file not found (looked at {cfg.resolve(log)})")
+    from .sensors.detect import FORMATS
+
+    if sensors["format"] not in FORMATS:
+        raise ConfigError(f"{where}: sensors.format = {sensors['format']!r}; expected one of {', '.join(FORMATS)}")
     if sensors["platform"] not in (None, "ios", "android"):
         raise ConfigError(f"{where}: sensors.platform = {sensors['platform']!r}; expected \"ios\" or \"android\"")
     if sensors["design"] not in designs:
