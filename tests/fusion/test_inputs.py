@@ -37,6 +37,7 @@ def _run(tmp_path, df, *args):
     ("short", "samples; the filter needs at least"),
     ("no_lateral", "no lateral acceleration column 'acc_lat'"),
     ("slow_rate", "cannot resolve the auger frequency"),
+    ("scaled", "beyond 2000 m/s^2 (about 200 g): a unit or scaling error"),
 ])
 def test_bad_logs_exit_2_and_write_nothing(tmp_path, log, case, match):
     df = log
@@ -46,8 +47,9 @@ def test_bad_logs_exit_2_and_write_nothing(tmp_path, log, case, match):
         df = log.rename(columns={"acc_lat": "acc_vert"})
     elif case == "slow_rate":
         df = log.iloc[::50].reset_index(drop=True)  # 2 Hz: 4 samples per auger revolution
-        df = df.iloc[:0] if False else df
         df = _repeat(df, 600)
+    elif case == "scaled":  # a log written in micro-units: the filter's noise estimate overflowed
+        df = log.assign(acc_lat=log["acc_lat"] * 1e12)
     res, out = _run(tmp_path, df, "--design", "baseline")
     assert res.exit_code == 2, res.output
     lines = [ln for ln in res.output.splitlines() if ln.strip()]

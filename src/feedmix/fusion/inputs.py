@@ -34,6 +34,9 @@ MIN_SAMPLES = 500
 MIN_REVOLUTIONS = 10
 #: Fewest samples per auger revolution.
 MIN_SAMPLES_PER_REV = 8
+#: Largest acceleration a measurement channel may hold [m s^-2]: about 200 g, the range of shock
+#: accelerometers; a mixer's hopper vibrates at a few m s^-2, so a larger value is a unit or scaling error.
+ACC_LIMIT = 2000.0
 
 
 def check_log(log: pd.DataFrame, omega_hint: float | None = None) -> tuple[float, tuple]:
@@ -61,6 +64,13 @@ def check_log(log: pd.DataFrame, omega_hint: float | None = None) -> tuple[float
     if np.count_nonzero(np.isfinite(acc)) < MIN_SAMPLES:
         raise FusionInputError(f"the log's lateral channel 'acc_lat' has {np.count_nonzero(np.isfinite(acc))} "
                                f"valid samples; the filter needs at least {MIN_SAMPLES}")
+    for name in (c for c in ss.CHANNELS if c in log.columns):
+        z = np.abs(valid_channel(log, name))
+        if np.nanmax(z, initial=0.0) > ACC_LIMIT:
+            i = int(np.nanargmax(z))
+            raise FusionInputError(f"the log's '{name}' reaches {z[i]:.3g} m/s^2 at t = {t[i]:.6g} s, beyond "
+                                   f"{ACC_LIMIT:g} m/s^2 (about 200 g): a unit or scaling error (the normalised "
+                                   "log is in m/s^2)")
     if omega_hint is not None and omega_hint > 0:
         f_aug = omega_hint / (2 * math.pi)
         if rate < MIN_SAMPLES_PER_REV * f_aug:
