@@ -99,7 +99,8 @@ def take_channel(table, column: str, channel: str, unit_text: str | None, how: s
     if not np.isfinite(raw).any():
         raise InputFileError(table.path, "column has no numeric value (all empty, NaN or infinite)",
                              line=table.header_line, column=column)
-    values = raw if unit.factor == 1.0 else raw * unit.factor
+    with np.errstate(over="ignore"):  # a value beyond float range in SI (1e308 g) becomes inf: not finite, not used
+        values = raw if unit.factor == 1.0 else raw * unit.factor
     return values, {"column": column, "unit": unit.text, "factor_to_si": unit.factor, "from": how}
 
 
