@@ -72,7 +72,7 @@ def test_tyre_fusion_recovers_the_micro_slip_energy(standing_tyre_log):
     est = np.array([s["slip_energy_J"]["wheel_1"], s["slip_energy_J"]["wheel_3"]])
     sd = np.array([s["slip_energy_std_J"]["wheel_1"], s["slip_energy_std_J"]["wheel_3"]])
     # issue's bar: within 5 % over the log, the truth inside 3 reported sigma
-    # (measured +1.7 % baseline, +3.9 % two-way: the posterior's spread of de/dt over the stuck model)
+    # (measured +0.7 % baseline, +1.5 % two-way at seed 5: the posterior's spread of de/dt over the stuck model)
     assert np.all(np.abs(est / true - 1.0) < 0.05), (design, est, true)
     assert np.all(np.abs(est - true) <= 3.0 * sd), (design, est, true, sd)
     assert abs(s["unbalance_force_N"]["mean"] / truth["unbalance_force"] - 1.0) < 0.02
