@@ -81,3 +81,9 @@ def test_without_count_column_rows_are_consecutive_samples(write):
     assert rep["clock"]["column"] == "(row number)" and "no count column: rows taken as consecutive samples" \
         in rep["notes"]
     np.testing.assert_allclose(log["t"], [0.0, 0.01, 0.02], atol=1e-12)
+
+
+def test_metadata_counts_beyond_float_range_are_ignored_not_a_crash(write):
+    text = HEAD.format(n="1e400", config="data_rate = 100.0 Hz").replace("Skipped samples: 0", "Skipped samples: 1e999")
+    log, rep = ingest_file(write("pq.csv", text + _rows(4)))
+    assert len(log) == 4 and not any("the file says" in n for n in rep["notes"])

@@ -34,6 +34,7 @@ mounting.
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -79,10 +80,11 @@ def read(src, options) -> RawLog:
         raise InputFileError(path, "no 'count,a_x,a_y,a_z,...' header above the data rows")
     meta = _metadata(path, lines[:block.header])
     table = read_table(src, block.header, delimiter=block.delimiter, comment="#")
+    count = next((c for c in table.names if c.strip().lower() == "count"), None)
     channels, sources, ignored = {}, {}, []
     for col in table.names:
         key = col.strip().lower()
-        if key == "count" or not key:
+        if col == count or not key:
             continue
         if key in COLUMN_UNITS:
             channel, unit = COLUMN_UNITS[key]
@@ -98,7 +100,6 @@ def read(src, options) -> RawLog:
             continue
         channels[channel], sources[channel] = take_channel(table, col, channel, unit, how)
     require_acceleration(path, channels)
-    count = next((c for c in table.names if c.strip().lower() == "count"), None)
     rate = meta.get("data_rate") or options.rate
     notes = [f"ignored columns: {', '.join(ignored)}"] if ignored else []
     if not rate:
@@ -120,8 +121,8 @@ def _metadata(path, above) -> dict:
     out = {}
     text = "\n".join(above)
     for key, pattern in _CONFIG.items():
-        if m := pattern.search(text):
-            out[key] = float(m.group(1))
+        if (m := pattern.search(text)) and math.isfinite(value := float(m.group(1))):  # 1e400 says nothing
+            out[key] = value
     if "data_rate" in out and not (0.0 < out["data_rate"] <= 1e6):
         raise InputFileError(path, f"data_rate = {out['data_rate']:g} Hz in the Config line is not a sample rate "
                                    "(expected 0 < rate <= 1 MHz)")
