@@ -69,18 +69,13 @@ ACCELEROMETERS = (("g-force meter (with gravity)", ("gFx", "gFy", "gFz")),
 _RATE = re.compile(r"([0-9]*\.?[0-9]+)\s*hz", re.IGNORECASE)
 
 
-def _base(cell: str) -> str:
-    """A header cell without its unit: ``'ax (m/s^2)'`` -> ``'ax'``."""
-    return split_name_unit(cell)[0].strip()
-
-
 def sniff(head) -> int:
     """3 for the g-force meter's ``gFx, gFy`` (or ``TgF``) beside ``time``; 2 for ``ax, ay, az, aT`` or
     ``wx, wy, wz, wT`` beside ``time`` (the totals are the app's)."""
     block = find_header(head.lines)
     if block is None or block.header < 0:
         return 0
-    names = {_base(c) for c in split_row(head.lines[block.header], block.delimiter)}
+    names = {split_name_unit(c)[0].strip() for c in split_row(head.lines[block.header], block.delimiter)}
     if "time" not in {n.lower() for n in names}:
         return 0
     if {"gFx", "gFy"} <= names or "TgF" in names:
@@ -98,26 +93,26 @@ def read(src, options) -> RawLog:
         raise InputFileError(path, "no 'time,gFx,gFy,gFz,...' header above the data rows")
     meta = metadata(list(block.meta))
     table = read_table(src, block.header, delimiter=block.delimiter, comment="#")
-    by_base = {_base(c): c for c in table.names if c}
-    time_col = next((c for b, c in by_base.items() if b.lower() == "time"), None)
+    cells = [(name.strip(), col, unit) for col in table.names if col for name, unit in [split_name_unit(col)]]
+    names = {name for name, _, _ in cells}
+    time_col = next((col for name, col, _ in cells if name.lower() == "time"), None)
     if time_col is None:
         raise InputFileError(path, "no 'time' column", line=table.header_line)
-    group = next(((label, cols) for label, cols in ACCELEROMETERS if any(c in by_base for c in cols)), None)
+    group = next(((label, cols) for label, cols in ACCELEROMETERS if names & set(cols)), None)
     if group is None:
         raise InputFileError(path, "no accelerometer columns (gFx, gFy, gFz or ax, ay, az); a lateral acceleration "
                                    "is required", line=table.header_line)
     label, chosen = group
     channels, sources, ignored = {}, {}, []
-    for base, col in by_base.items():
+    for name, col, written in cells:
         if col == time_col:
             continue
-        if base in COLUMNS:
-            spec = COLUMNS[base]
-            if spec is None or (spec[0].startswith("acc_") and base not in chosen):
+        if name in COLUMNS:
+            spec = COLUMNS[name]
+            if spec is None or (spec[0].startswith("acc_") and name not in chosen):
                 ignored.append(col)
                 continue
             channel, unit = spec
-            written = split_name_unit(col)[1]
             unit, how = (written, "header") if written else (unit, "format (Physics Toolbox documentation)")
         else:
             c = classify(col)  # e.g. a GPS 'Speed (m/s)' column
@@ -132,7 +127,7 @@ def read(src, options) -> RawLog:
     require_acceleration(path, channels)
     notes = [f"accelerometer: the {label}"]
     notes += _apart_from_acceleration(channels, sources)
-    other = [lb for lb, cols in ACCELEROMETERS if lb != label and any(c in by_base for c in cols)]
+    other = [lb for lb, cols in ACCELEROMETERS if lb != label and names & set(cols)]
     if other:
         notes.append(f"the {other[0]} is in the file too and is not used")
     if ignored:
