@@ -43,6 +43,7 @@ from .axes import IDENTITY
 from .columns import classify, find_header, metadata, unit_hints
 from .rawlog import Clock, RawLog, require_acceleration, take_channel
 from .text import DELIMITER_NAMES, read_table, split_row
+from .timebase import TIME_UNIT_NAMES
 from .units import ACCELERATION, ANGULAR_VELOCITY, TIME, parse_unit
 
 NAME = "arduino"
@@ -50,7 +51,6 @@ DEFAULT_AXES = IDENTITY
 
 _RATE_KEYS = ("rate", "sample_rate", "sampling_rate", "sample rate", "sampling rate", "fs", "odr", "frequency",
               "sampling_frequency", "sample_rate_hz", "rate_hz")
-_TIME_UNITS = {1.0: "s", 1e-3: "ms", 1e-6: "us", 1e-9: "ns"}
 
 
 def sniff(head) -> int:
@@ -135,7 +135,7 @@ def logger_clock(path, table, col, unit_text):
         raise InputFileError(path, f"time unit {unit_text!r} is not one of s, ms, us, ns",
                              line=table.header_line, column=col)
     return Clock("numeric", col, ints if ints is not None else table.floats(col),
-                 unit=_TIME_UNITS[unit.factor] if unit else None)
+                 unit=TIME_UNIT_NAMES[unit.factor] if unit else None)
 
 
 def _seconds_of_day(path, table, col, cells) -> np.ndarray:

@@ -48,6 +48,7 @@ from ..errors import InputFileError, ParameterError
 from .axes import IDENTITY, parse_axes
 from .rawlog import CHANNELS, Clock, RawLog, require_acceleration, take_channel
 from .text import DELIMITER_NAMES, read_table
+from .timebase import TIME_UNIT_NAMES
 from .units import TIME, parse_unit, split_name_unit
 
 NAME = "mapping"
@@ -157,7 +158,7 @@ def _clock(path, table, spec, mpath, cli_rate):
     if unit is None:
         header_unit = parse_unit(table.unit_of(col) or split_name_unit(col)[1])
         if header_unit is not None and header_unit.quantity == TIME:
-            unit = {1.0: "s", 1e-3: "ms", 1e-6: "us", 1e-9: "ns"}[header_unit.factor]
+            unit = TIME_UNIT_NAMES[header_unit.factor]
     if unit == "iso":
         return Clock("iso", col, table.strings(col).to_numpy(), iso_format=spec.get("format")), None
     if unit == "samples":

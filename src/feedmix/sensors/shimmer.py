@@ -39,12 +39,12 @@ from .axes import IDENTITY
 from .rawlog import Clock, RawLog, require_acceleration, take_channel
 from .columns import find_header
 from .text import DELIMITER_NAMES, read_table, split_row
+from .timebase import TIME_UNIT_NAMES
 from .units import TIME, parse_unit
 
 NAME = "shimmer"
 DEFAULT_AXES = IDENTITY
 
-_TIME_UNITS = {1.0: "s", 1e-3: "ms", 1e-6: "us", 1e-9: "ns"}
 ACCEL_PREFERENCE = ("LN", "WR", "MPU", "")
 TIME_PREFERENCE = (("Timestamp_Unix_CAL", "epoch"), ("TimestampSync_Unix_CAL", "epoch"),
                    ("Timestamp_CAL", "start"))
@@ -124,7 +124,7 @@ def read(src, options) -> RawLog:
         col = next((n for n in table.names if n.endswith(suffix)), None)
         if col:
             unit = parse_unit(table.unit_of(col))
-            unit_name = _TIME_UNITS.get(unit.factor) if unit is not None and unit.quantity == TIME else None
+            unit_name = TIME_UNIT_NAMES.get(unit.factor) if unit is not None and unit.quantity == TIME else None
             if unit_name is None:
                 raise InputFileError(path, f"time unit {table.unit_of(col)!r} in the units row is not one of "
                                            "s, ms, us, ns", line=table.header_line + 1 + block.skip, column=col)

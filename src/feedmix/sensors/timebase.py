@@ -48,6 +48,8 @@ EPOCH_RANGE = (946_684_800.0, 4_100_000_000.0)
 
 #: Seconds per unit of a numeric clock.
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+#: The name of a numeric clock's unit from its factor to seconds (a parsed time unit's factor).
+TIME_UNIT_NAMES = {factor: name for name, factor in TIME_UNITS.items()}
 
 #: A step longer than this many median steps is a gap.
 GAP_FACTOR = 3.0
