@@ -457,7 +457,7 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
             "slip_energy_model_form_std_J": {"wheel_1": float(seg_model[i, 0]), "wheel_3": float(seg_model[i, 1])},
             "slip_energy_parameter_std_J": {"wheel_1": float(seg_param[i, 0]), "wheel_3": float(seg_param[i, 1])},
             "slip_energy_std_J": {"wheel_1": float(seg_total[i, 0]), "wheel_3": float(seg_total[i, 1])},
-            "filter_contact": f.run_laws[s.run] if s.run < len(f.run_laws) else settings.contact,
+            "filter_contact": f.run_laws[s.run],  # runs are numbered 0, 1, ... as fused
             "model_mixture_mass_kg": float(load) if s.auger_on else float("nan"),
         })
         if f.sliding is not None:
@@ -466,9 +466,10 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
     if msg:
         warnings.append(("diverged", msg))
     warnings.extend(_checks(prep, settings, xs, seg_rows, design))
-    patch = _patch_summary(f, prep, segs) if f.sliding is not None else None
-    if patch is not None:
-        warnings.extend(patch.pop("_warnings"))
+    patch = None
+    if f.sliding is not None:
+        patch, patch_warnings = _patch_summary(f, prep, segs)
+        warnings.extend(patch_warnings)
     if unc_res is not None and np.any(tot_model > energy_sd):
         j = int(np.argmax(tot_model / np.maximum(energy_sd, 1e-300)))
         warnings.append(("model_form", f"the model variants disagree: their spread of the slip energy "
@@ -539,7 +540,7 @@ def _assemble(log, prep: PreparedLog, settings, design, f: _Fused, segs, height,
 MAX_STRETCHES = 50
 
 
-def _patch_summary(f: _Fused, prep: PreparedLog, segs) -> dict:
+def _patch_summary(f: _Fused, prep: PreparedLog, segs) -> tuple[dict, list]:
     """Where the ``tyre`` law's stuck patch may slide (its demand + 2 sd reaches mu N), and the warnings."""
     rate = prep.rate
     stand = np.zeros(len(f.sliding), dtype=bool)
@@ -558,18 +559,19 @@ def _patch_summary(f: _Fused, prep: PreparedLog, segs) -> dict:
            "sliding_stretches_s": stretches[:MAX_STRETCHES], "n_sliding_stretches": len(stretches),
            "peak_demand_ratio": peak, "undetermined_fraction": undet, "driving_runs_law": driving[0] if driving else None,
            "note": ("demand ratio = (|k e + c v| + 2 sd) / (mu N) of the filter's stuck patch; at 1 it may slide, "
-                    "where the stuck linearisation and its micro-slip loss do not hold"), "_warnings": []}
+                    "where the stuck linearisation and its micro-slip loss do not hold")}
+    warnings = []
     if frac > 0:
-        out["_warnings"].append(("patch_sliding", f"the tyre patch may slide in {frac:.1%} of the standstill time "
-                                 f"({len(stretches)} stretch(es), first at {stretches[0][0]:.1f} s; peak demand "
-                                 f"{peak:.2f} x mu N): there the filter's stuck-patch model does not hold and the "
-                                 "slip energy is not reliable; fuse with a sliding law (-S fusion.contact=sine) "
-                                 "and compare"))
+        warnings.append(("patch_sliding", f"the tyre patch may slide in {frac:.1%} of the standstill time "
+                         f"({len(stretches)} stretch(es), first at {stretches[0][0]:.1f} s; peak demand "
+                         f"{peak:.2f} x mu N): there the filter's stuck-patch model does not hold and the "
+                         "slip energy is not reliable; fuse with a sliding law (-S fusion.contact=sine) "
+                         "and compare"))
     if driving:
-        out["_warnings"].append(("tyre_driving", "the filter holds the tyre patch stuck, which holds at "
-                                 f"standstill only: driving runs were fused with the {driving[0]!r} law (the tyre "
-                                 "law without its relaxation length)"))
-    return out
+        warnings.append(("tyre_driving", "the filter holds the tyre patch stuck, which holds at "
+                         f"standstill only: driving runs were fused with the {driving[0]!r} law (the tyre "
+                         "law without its relaxation length)"))
+    return out, warnings
 
 
 def _amplitude_std(fc, fs, pairs, amp):
