@@ -373,9 +373,7 @@ def tyre_patch(e, v, fk, c_alpha, k, c, rho, V):
 def _patch_arrays(e, v, fk, c_alpha, k, c, rho, V, force, slip):
     """:func:`tyre_patch` over 1-D arrays of real arguments."""
     for i in range(e.shape[0]):
-        f, _, _ = _tyre_solve(e[i], v[i], fk, c_alpha, k, c, rho, V)
-        force[i] = f
-        slip[i] = v[i] - (f - k * e[i]) / c  # u = v - de/dt, de/dt = (F - k e) / c
+        force[i], slip[i] = tyre_patch(e[i], v[i], fk, c_alpha, k, c, rho, V)
 
 
 def stuck_patch_power(e, edot, fk, k, c, rho):
