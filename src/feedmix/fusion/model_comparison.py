@@ -8,6 +8,7 @@ from scipy.signal import welch
 from .. import dynamics as dyn
 from ..simulate import simulate
 from .inputs import valid_channel
+from .segments import runs_of
 
 
 #: Holes of at most this many samples (dropped samples, not measured: feedmix.sensors.timebase.bridged) are
@@ -20,11 +21,10 @@ def _fill_short_holes(x, longest: int = SPECTRUM_FILL):
     bad = ~np.isfinite(x)
     if not bad.any():
         return x
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(np.int8), [0]])))
     out = x.copy()
     idx = np.arange(len(x))
-    for a, b in zip(edges[::2], edges[1::2]):
-        if b - a <= longest and a > 0 and b < len(x):
+    for a, b, missing in runs_of(bad):
+        if missing and b - a <= longest and a > 0 and b < len(x):
             out[a:b] = np.interp(idx[a:b], [a - 1, b], [x[a - 1], x[b]])
     return out
 

@@ -548,8 +548,7 @@ def _patch_summary(f: _Fused, prep: PreparedLog, segs) -> tuple[dict, list]:
         if f.run_laws[s.run] in dyn.STATEFUL_LAWS:
             stand[s.start:s.end] = True
     slide = f.sliding.any(axis=1) & stand
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], slide.astype(np.int8), [0]))))
-    stretches = [[float(prep.t[a]), float(prep.t[b - 1] + 1.0 / rate)] for a, b in zip(edges[0::2], edges[1::2])]
+    stretches = [[float(prep.t[a]), float(prep.t[b - 1] + 1.0 / rate)] for a, b, on in sg.runs_of(slide) if on]
     ratio = f.demand_ratio[stand & ~f.undetermined.any(axis=1)]
     peak = float(np.nanmax(ratio)) if ratio.size else float("nan")
     frac = float(slide[stand].mean()) if stand.any() else 0.0
