@@ -209,9 +209,10 @@ def ingest(files, out, fmt, mapping, axes, rate, max_size, platform, quiet, verb
         else:
             click.echo(f"feedmix: error: {o.error}", err=True)
 
-    from .pipeline.store import lock_if_run_folder
+    from .pipeline.store import lock_if_run_folder, refuse_foreign_outputs
 
     with lock_if_run_folder(out):
+        refuse_foreign_outputs(out, [f"{Path(f).stem}{ext}" for f in files for ext in (".parquet", ".ingest.json")])
         outcomes = ingest_files(files, out, fmt=fmt, mapping=mapping, axes=axes, rate=rate,
                                 max_bytes=int(max_size * 2**20), progress=progress, platform=platform)
     failed = sum(not o.ok for o in outcomes)
@@ -413,13 +414,14 @@ def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, ou
     from .designs import get_design
     from .errors import InputFileError
     from .fusion.io import fuse_file
-    from .pipeline.store import lock_if_run_folder
+    from .pipeline.store import lock_if_run_folder, refuse_foreign_outputs
 
     cfg = load_config(find_definition(config) if config else None, sets, require_cycle=False)
     settings = cfg.fusion_settings
     if sensor_height is not None:
         settings = settings.replace(sensor_height=float(sensor_height))
     settings = settings.replace(**{k: v for k, v in (("model", model), ("contact", contact)) if v is not None})
+    refuse_foreign_outputs(out, ["fusion.parquet", "fusion.json"])  # about --out, not the log: before the try
     try:
         with lock_if_run_folder(out):
             res, paths = fuse_file(log, cfg.params, get_design(design, cfg.designs), settings, out,

@@ -7,6 +7,7 @@
 * names, sizes and values a user can type are refused before anything is written.
 """
 
+import json
 import multiprocessing
 import os
 import shutil
@@ -732,3 +733,37 @@ def test_override_errors_are_blamed_on_the_override(project):
     bad.write_text('[pipeline]\nbase = "default.toml"\n[study]\nseed = -1\n')
     code, lines = cli("pipeline", "status", "--config", bad, "-S", "study.timeseries_seconds=4.0")
     assert code == 2 and lines == [f"feedmix: error: {bad}: study.seed = -1 must be >= 0 (a NumPy random seed)"]
+
+
+def test_ingest_and_fuse_replace_only_their_own_files(project, tmp_path):
+    """`feedmix ingest/fuse --out DIR` replaced a user's file of the output's name; now they refuse, writing nothing."""
+    csv = project / "data" / "field_log_synthetic.csv"
+    logs, fused = tmp_path / "logs", tmp_path / "fused"
+    logs.mkdir()
+    fused.mkdir()
+    (logs / "field_log_synthetic.parquet").write_bytes(b"my own parquet")
+    (fused / "fusion.json").write_text('{"mine": true}')
+    code, lines = cli("ingest", csv, "--out", logs)
+    assert code == 2 and lines[0] == (f"feedmix: error: {logs / 'field_log_synthetic.parquet'}: exists and was not "
+                                      "written by feedmix; feedmix does not replace your files: move it away or give "
+                                      "another --out")
+    assert sorted(p.name for p in logs.iterdir()) == ["field_log_synthetic.parquet"]
+    assert (logs / "field_log_synthetic.parquet").read_bytes() == b"my own parquet"
+    # a link of the user's is not replaced either; feedmix's own outputs are (a second run)
+    (logs / "field_log_synthetic.parquet").unlink()
+    (logs / "field_log_synthetic.ingest.json").symlink_to(tmp_path / "elsewhere.json")
+    code, lines = cli("ingest", csv, "--out", logs)
+    assert code == 2 and "field_log_synthetic.ingest.json: exists and was not written by feedmix" in lines[0]
+    (logs / "field_log_synthetic.ingest.json").unlink()
+    for _ in range(2):
+        code, lines = cli("ingest", csv, "--out", logs)
+        assert code == 0, lines
+    parquet = logs / "field_log_synthetic.parquet"
+    code, lines = cli("fuse", parquet, "--design", "baseline", "--sensor-height", "0.5", "--out", fused)
+    assert code == 2 and lines[0].startswith(f"feedmix: error: {fused / 'fusion.json'}: exists and was not written")
+    assert sorted(p.name for p in fused.iterdir()) == ["fusion.json"] and json.loads((fused / "fusion.json")
+                                                                                    .read_text()) == {"mine": True}
+    (fused / "fusion.json").unlink()
+    for _ in range(2):
+        code, lines = cli("fuse", parquet, "--design", "baseline", "--sensor-height", "0.5", "--out", fused)
+        assert code == 0, lines

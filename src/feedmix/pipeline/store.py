@@ -53,7 +53,7 @@ import time
 import uuid
 from pathlib import Path, PurePosixPath
 
-from ..datasets import atomic_path
+from ..datasets import META_KEY, atomic_path
 from ..errors import FeedmixError
 
 try:
@@ -288,6 +288,51 @@ def lock_if_run_folder(folder: str | Path):
     """
     folder = Path(folder)
     return RunLock(folder, claim=False) if is_run_folder(folder) else contextlib.nullcontext()
+
+
+def refuse_foreign_outputs(root: str | Path, names) -> None:
+    """Refuse, before anything is written, to replace a file that feedmix did not write.
+
+    For the commands that write named files into a folder of the user's choosing
+    (``feedmix ingest``, ``feedmix fuse``): each of ``names`` (relative to ``root``)
+    may be replaced only when it is absent, listed in the run folder's manifest, or
+    one of feedmix's outputs by its content (:func:`written_by_feedmix`).  A link is
+    never replaced.  Raises :class:`RunFolderError` naming the first such file.
+    """
+    root = Path(root)
+    listed = Manifest.load(root).files if is_run_folder(root) else set()
+    for name in names:
+        path = root / name
+        st = _lstat(path)
+        if st is None or Path(name).as_posix() in listed:
+            continue
+        if stat.S_ISLNK(st.st_mode) or not stat.S_ISREG(st.st_mode) or not written_by_feedmix(path):
+            raise RunFolderError(f"{path}: exists and was not written by feedmix; feedmix does not replace "
+                                 "your files: move it away or give another --out")
+
+
+def written_by_feedmix(path: Path) -> bool:
+    """Whether ``path`` is one of feedmix's outputs by its content.
+
+    A Parquet file with feedmix's schema key (:data:`feedmix.datasets.META_KEY`), a JSON object
+    with ``feedmix_version`` (fusion.json), or an ingestion report ``<stem>.ingest.json`` beside
+    its feedmix log ``<stem>.parquet``.
+    """
+    path = Path(path)
+    if path.name.endswith(".ingest.json"):
+        return written_by_feedmix(path.with_name(path.name[:-len(".ingest.json")] + ".parquet"))
+    try:
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            return META_KEY in (pq.read_schema(path).metadata or {})
+        if path.suffix == ".json":
+            with open(path, "rb") as fh:
+                doc = json.loads(fh.read(1 << 24))
+            return isinstance(doc, dict) and "feedmix_version" in doc
+    except (OSError, ValueError, TypeError):
+        return False
+    return False
 
 
 def staging_dir(root: Path, stage: str) -> Path:
