@@ -8,6 +8,7 @@ from feedmix import breakaway as bk
 from feedmix.config import load_config
 from feedmix.iotools import load_cycle
 from feedmix.params import MixerParams, friction_limit, wheel_load
+from feedmix.study import Study
 
 STANDSTILL = MixerParams().replace(V=0.0)
 
@@ -105,7 +106,7 @@ def test_tyre_impedance():
 
 def test_gain_map_and_breakaway_lines():
     cfg = load_config("pipelines/default.toml")
-    grid = bk.gain_map(cfg.params, cfg.wear, cfg.cycle, [0.3, 0.5], [3.14], contact="tyre")
+    grid = Study.from_config(cfg).gain_map([0.3, 0.5], [3.14]).table
     assert list(grid.columns) == ["f", "omega", "gain", "ratio", "share", "contact"]
     assert len(grid) == 2 and np.all(np.isfinite(grid["gain"]))
     # at f = 0.3 the baseline slides at standstill (f* = 0.40), the two-way does not (0.20): the gain jumps
@@ -119,17 +120,17 @@ def test_gain_map_and_breakaway_lines():
 
 
 def test_gain_map_rows_go_through_the_mapper():
-    cfg = load_config("pipelines/default.toml")
+    cfg = load_config("pipelines/default.toml", ['study.contact="sine"'])
+    study = Study.from_config(cfg)
     seen = []
 
     def mapper(fn, items):  # a pool's map: results in order, computed wherever
         items = list(items)
-        seen.extend(it[3] for it in items)
+        seen.extend(it.f for it in items)
         return [fn(it) for it in reversed(items)][::-1]
 
-    args = (cfg.params, cfg.wear, cfg.cycle, [0.3, 0.5], [3.0, 3.14])
-    grid = bk.gain_map(*args, contact="sine", mapper=mapper)
+    grid = study.gain_map([0.3, 0.5], [3.0, 3.14], mapper=mapper).table
     assert seen == [0.3, 0.5]  # one task per friction coefficient
-    pd.testing.assert_frame_equal(grid, bk.gain_map(*args, contact="sine"))
+    pd.testing.assert_frame_equal(grid, study.gain_map([0.3, 0.5], [3.0, 3.14]).table)
     assert list(grid[["f", "omega"]].itertuples(index=False, name=None)) == [(0.3, 3.0), (0.3, 3.14), (0.5, 3.0),
                                                                            (0.5, 3.14)]

@@ -25,7 +25,7 @@ def test_simulate_writes_parquet_with_metadata(tmp_path):
     assert table.schema.field("x1").metadata[b"unit"] == b"m"
     assert table.schema.field("slip_power_1").metadata[b"unit"] == b"W"
     md = read_metadata(out)
-    assert md["design"] == "two-way" and md["model"] == "paper" and md["contact"] == "sine"
+    assert md["design"] == "two-way" and md["model"] == "paper" and md["contact"] == "tyre"  # the study's law
     assert md["params"]["m"] == 3500.0
     assert md["units"]["ddphi"] == "rad s^-2"
     assert md["feedmix_version"]
@@ -120,7 +120,7 @@ def test_calibrate_bad_file_names_line(tmp_path):
 def test_simulate_warns_and_exits_1_outside_the_law(tmp_path):
     # issue 12: eq. (7) as printed gives a negative slip energy; it is written, but said and marked
     out = tmp_path / "eq7.parquet"
-    res = CliRunner().invoke(main, ["simulate", "--model", "paper-eq7", "--out", str(out)])
+    res = CliRunner().invoke(main, ["simulate", "--model", "paper-eq7", "--contact", "sine", "--out", str(out)])
     assert res.exit_code == 1
     assert "feedmix: warning: slip power goes negative" in res.output
     assert out.exists() and read_metadata(out)["warnings"]

@@ -46,7 +46,7 @@ def test_rounds_play_phases_in_order_by_repeats():
     ([phase(repeats=0)], "repeats = 0 must be a whole number >= 1"),
     ([phase(), phase()], "the name 'mix' is used twice"),
     ([phase(spin=1)], "unknown key 'spin'"),
-    ([{"name": "x", "duration": 1.0}], "missing 'omega'"),
+    ([{"name": "x", "omega": 3.0}], r"missing 'duration' \[s\]"),
 ])
 def test_bad_duty_cycles_are_refused(rows, pattern):
     with pytest.raises(DutyCycleError, match=pattern):
@@ -63,8 +63,8 @@ def test_load_cycle_from_file_names_file(tmp_path):
 @pytest.mark.parametrize("design", ["baseline", "two-way"])
 def test_fast_day_agrees_with_full_transient_day(cycle, design):
     p = MixerParams()
-    fast = day_slip_energy(p, DESIGNS[design], cycle, method="fast")
-    full = day_slip_energy(p, DESIGNS[design], cycle, method="transient")
+    fast = day_slip_energy(p, DESIGNS[design], cycle, method="fast", contact="sine")
+    full = day_slip_energy(p, DESIGNS[design], cycle, method="transient", contact="sine")
     # issue 3: the shortcut agrees with the full transient simulation of the day within 0.5 %
     np.testing.assert_allclose(fast.slip_energy, full.slip_energy, rtol=5e-3)
     # per phase too, where a phase has slip energy worth mentioning (the auger-off return
@@ -79,21 +79,21 @@ def test_transient_day_is_converged_in_step(cycle):
     # there, so this is the harder case for convergence
     short = cycle.scaled(durations=[ph.duration / 10 for ph in cycle.phases])
     p = MixerParams()
-    e1 = day_slip_energy(p, DESIGNS["baseline"], short, method="transient", max_step=1e-3).slip_energy
-    e2 = day_slip_energy(p, DESIGNS["baseline"], short, method="transient", max_step=5e-4).slip_energy
+    e1 = day_slip_energy(p, DESIGNS["baseline"], short, method="transient", max_step=1e-3, contact="sine").slip_energy
+    e2 = day_slip_energy(p, DESIGNS["baseline"], short, method="transient", max_step=5e-4, contact="sine").slip_energy
     # issue 3: halving the step changes the day's slip energy by < 0.1 %
     assert abs(e2[0] / e1[0] - 1) < 1e-3
 
 
 def test_fast_day_is_converged_in_ramp_nodes(cycle):
     p = MixerParams()
-    three = phase_mean_power(p, DESIGNS["baseline"], cycle, nodes=3)
-    six = phase_mean_power(p, DESIGNS["baseline"], cycle, nodes=6)
+    three = phase_mean_power(p, DESIGNS["baseline"], cycle, nodes=3, contact="sine")
+    six = phase_mean_power(p, DESIGNS["baseline"], cycle, nodes=6, contact="sine")
     np.testing.assert_allclose(three, six, rtol=1e-3)
 
 
 def test_auger_off_phase_has_no_steady_slip(cycle):
-    powers = phase_mean_power(MixerParams(), DESIGNS["baseline"], cycle)
+    powers = phase_mean_power(MixerParams(), DESIGNS["baseline"], cycle, contact="sine")
     assert np.all(powers[-1] == 0.0) and np.all(powers[:-1] > 0)
 
 
@@ -101,8 +101,8 @@ def test_two_way_dissipates_about_a_quarter(cycle):
     # docs/model.md, section 9: with the sine law the slip power scales about as R^2, so the two-way design
     # dissipates about a quarter of the baseline's slip energy (R 0.3 m against 0.6 m)
     p = MixerParams()
-    base = day_slip_energy(p, DESIGNS["baseline"], cycle).slip_energy[0]
-    two = day_slip_energy(p, DESIGNS["two-way"], cycle).slip_energy[0]
+    base = day_slip_energy(p, DESIGNS["baseline"], cycle, contact="sine").slip_energy[0]
+    two = day_slip_energy(p, DESIGNS["two-way"], cycle, contact="sine").slip_energy[0]
     assert two / base == pytest.approx(0.25, abs=0.02)
 
 
@@ -123,14 +123,14 @@ def test_fast_day_integrates_a_phase_without_steady_state(cycle, monkeypatch):
         raise SimulationError("no periodic steady state found (test)")
 
     monkeypatch.setattr(dc, "steady_power", no_orbit)
-    day = day_slip_energy(MixerParams(), DESIGNS["two-way"], short)
+    day = day_slip_energy(MixerParams(), DESIGNS["two-way"], short, contact="sine")
     # the reason is stated and the phase is integrated instead (30 s from rest)
     assert len(day.meta["warnings"]) == 1 and "no periodic steady state found (test)" in day.meta["warnings"][0]
     ref = dc.transient_phase_power(MixerParams().replace(V=0.0, f=0.5), DESIGNS["two-way"], "paper", "sine", 30.0)
     assert day.slip_energy[0] == pytest.approx(30.0 * ref[0], rel=1e-12)
     # the Monte Carlo's path (phase_mean_power) keeps failing for the memoryless laws
     with pytest.raises(SimulationError):
-        phase_mean_power(MixerParams(), DESIGNS["two-way"], short)
+        phase_mean_power(MixerParams(), DESIGNS["two-way"], short, contact="sine")
 
 
 def test_tyre_law_keeps_each_phases_forward_speed(cycle):
@@ -139,3 +139,16 @@ def test_tyre_law_keeps_each_phases_forward_speed(cycle):
     # standing, the tyres stick (micro-slip, W); rolling, the brush patch slips (kW)
     assert mixing < 0.01 * transport
     assert np.all(powers[:-1] > 0) and np.all(powers[-1] == 0)
+
+
+def test_a_phase_inherits_the_mixer_values_it_does_not_set():
+    """One value, one place: omega, f, V and the mass a phase leaves out are the mixer's."""
+    p = MixerParams().replace(f=0.3, omega=2.9, V=2.0, m=3500.0)
+    own = {"name": "own", "duration": 10.0, "omega": 0.0, "f": 0.6, "V": 0.0, "mass_start": 1.0}
+    c = cycle_from_mapping({"phases": [{"name": "bare", "duration": 10.0}, own]}, "cfg.toml", p)
+    bare, kept = c.phases
+    assert (bare.omega, bare.f, bare.V, bare.mass_start, bare.mass_end) == (2.9, 0.3, 2.0, 3500.0, 3500.0)
+    assert (kept.omega, kept.f, kept.V, kept.mass_start) == (0.0, 0.6, 0.0, 1.0)
+    # a study moving the mixer's f moves each phase's own by the same factor (a band follows its value)
+    moved = c.with_mixer(p, {"f": 0.45})
+    assert [ph.f for ph in moved.phases] == pytest.approx([0.45, 0.9])

@@ -66,14 +66,25 @@ def test_summary_counts_failures_by_reason():
     assert s["n_failed"] == 2 and s["failures"] == {"no orbit": 2}
 
 
-def test_sensitivity_tornado_sorted_with_k_a_dominant(study):
+def test_sensitivity_tornado_sorted(study):
     sens = study.sensitivity()
     t = sens.table
     assert list(t["swing"]) == sorted(t["swing"], reverse=True)
-    assert sens.largest()["parameter"] == t.iloc[0]["parameter"] == "wear.k_a"
+    # the default world (tyre law): at the top of omega's band the baseline's standing tyres break loose and
+    # the two-way's do not (docs/contact.md), so omega swings G more than k_a does
+    assert sens.largest()["parameter"] == t.iloc[0]["parameter"] == "mixer.omega"
+    assert set(t["parameter"][:3]) >= {"mixer.omega", "wear.k_a"}
     assert (t["gain_low"] < t["gain_high"]).sum() >= 1
-    # every parameter with a study band (nine by default with the sine law) plus the five phase durations
-    assert len(t) == len(study.study_bands()) + 5 == 9 + 5
+    # every parameter with a study band (nine, and the tyre law's four) plus the five phase durations
+    assert len(t) == len(study.study_bands()) + 5 == 9 + 4 + 5
+
+
+def test_sensitivity_under_the_sine_law_has_k_a_dominant():
+    """The sine law slides standing on every turn: no threshold, the mixer's share (k_a) leads."""
+    sine = Study(MixerParams(), WearParams(), load_cycle("pipelines/default.toml"), contact="sine")
+    t = sine.sensitivity().table
+    assert t.iloc[0]["parameter"] == "wear.k_a"
+    assert len(t) == len(sine.study_bands()) + 5 == 9 + 5
 
 
 def test_example_series_record_the_mass_they_were_computed_at(study):
@@ -193,7 +204,8 @@ def test_gain_does_not_hang_on_a_normalisation():
     fixed = Study(MixerParams(), WearParams(exponent=1.5, p_ref=p_bar), cycle)
     assert data.compare(days).gain == pytest.approx(fixed.compare().gain, rel=1e-9)
     # an arbitrary normalisation would move the gain by more than a percentage point
-    other = Study(MixerParams(), WearParams(exponent=1.5, p_ref=300.0), cycle).compare().gain
+    # (a tenth of the data's p_ref: with n = 1.5 the wear work of both designs moves by a different factor)
+    other = Study(MixerParams(), WearParams(exponent=1.5, p_ref=p_bar / 10), cycle).compare().gain
     assert abs(other - data.compare(days).gain) > 0.01
 
 
@@ -207,4 +219,4 @@ def test_background_per_distance_follows_the_driving():
     b = Study(MixerParams(), WearParams(), fast, background="distance")
     assert b.km_per_hour() == pytest.approx(2 * a.km_per_hour())
     assert b.effective_wear().L_bg == pytest.approx(a.effective_wear().L_bg / 2)
-    assert Study(MixerParams(), WearParams(), fast).effective_wear().L_bg == WearParams().L_bg
+    assert Study(MixerParams(), WearParams(), fast, background="hours").effective_wear().L_bg == WearParams().L_bg

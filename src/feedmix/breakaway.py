@@ -18,8 +18,8 @@ where D reaches mu N.
   the three breakaway values.
 * :func:`orbit_force_ratio`, :func:`simulated_breakaway` -- the same thresholds found
   by simulating the nonlinear law (periodic steady states, bisection).
-* :func:`gain_map`, :func:`breakaway_lines` -- the durability gain over (f, omega)
-  and the breakaway lines to draw on it.
+* :func:`breakaway_lines` -- the breakaway lines f*(omega) to draw on the study's gain
+  map (:meth:`feedmix.study.Study.gain_map`, which computes the gain: it is a study).
 
 All functions are pure (no I/O) and return numbers or DataFrames.
 """
@@ -330,57 +330,3 @@ def breakaway_lines(params: MixerParams, cycle: DutyCycle, omega_values, designs
                 rows.append({"design": design.name, "phase": ph.name, "omega": float(w),
                              "f_breakaway": breakaway_friction(p0.replace(omega=float(w)), design, model)})
     return pd.DataFrame(rows)
-
-
-def gain_map(params: MixerParams, wear, cycle: DutyCycle, f_values, omega_values,
-             designs=("baseline", "two-way"), model: str = "paper", contact: str = "tyre",
-             design_table=None, mapper=None) -> pd.DataFrame:
-    """Durability gain over a grid of friction coefficient and auger speed (fast day method).
-
-    Every phase gets the friction coefficient f; the phases with the auger on turn at
-    omega (their speeds scaled together, :meth:`DutyCycle.scaled`).
-
-    Parameters
-    ----------
-    params : MixerParams
-    wear : WearParams
-    cycle : DutyCycle
-    f_values : sequence of float
-        Friction coefficients [-].
-    omega_values : sequence of float
-        Auger speeds [rad s^-1] of the fastest phase.
-    designs : (str, str)
-    model, contact : str
-    design_table : dict, optional
-    mapper : callable, optional
-        ``mapper(function, items)`` yielding results in order (e.g. a process pool's ``map``),
-        to compute the rows of the grid (one f each) elsewhere; the built-in ``map`` when omitted.
-
-    Returns
-    -------
-    DataFrame
-        f [-], omega [rad s^-1], gain [-], ratio r [-], share s [-], contact.
-    """
-    from .designs import DESIGNS
-
-    table = dict(DESIGNS) if design_table is None else design_table
-    omegas = tuple(float(w) for w in np.asarray(omega_values, dtype=float))
-    tasks = [(params, wear, cycle, float(f), omegas, tuple(designs), model, contact, table)
-             for f in np.asarray(f_values, dtype=float)]
-    rows = [row for out in (mapper or map)(_gain_map_row, tasks) for row in out]
-    return pd.DataFrame(rows, columns=["f", "omega", "gain", "ratio", "share", "contact"])
-
-
-def _gain_map_row(args) -> list[dict]:
-    """One row of :func:`gain_map` (one friction coefficient, every auger speed); runs on a worker."""
-    from .study import Study  # the wear comparison lives a layer up
-
-    params, wear, cycle, f, omegas, designs, model, contact, table = args
-    w_ref = max(ph.omega for ph in cycle.phases)
-    rows = []
-    for w in omegas:
-        c = cycle.scaled(omega_scale=w / w_ref, f=f)
-        cmp_ = Study(params, wear, c, table, designs[0], designs[1], model, contact, "fast").compare()
-        rows.append({"f": f, "omega": w, "gain": cmp_.gain, "ratio": cmp_.ratio, "share": cmp_.share,
-                     "contact": contact})
-    return rows

@@ -92,10 +92,21 @@ def _definition(config, sets, require_cycle: bool = True):
     """The pipeline definition of every command: --config (or the default) with the -S overrides."""
     from .config import find_definition, load_config
 
-    return load_config(find_definition(config), sets, require_cycle)
+    cfg = load_config(find_definition(config), sets, require_cycle)
+    if require_cycle:  # the notes are about the duty cycle, which only these commands use
+        _say_notes(cfg)
+    return cfg
+
+
+def _say_notes(cfg) -> None:
+    """The definition's notes for the user (an override a phase's own value shadows), one line each."""
+    for note in cfg.notes:
+        click.echo(f"feedmix: note: {note}", err=True)
 
 
 _MODEL_CHOICES = ["paper", "coupled", "paper-eq7"]
+#: The laws one simulation or fusion runs (feedmix.laws.KERNEL_LAWS; written out so --help needs no import,
+#: a test holds them equal).
 _CONTACT_CHOICES = ["sine", "rolling", "coulomb", "tyre"]
 
 
@@ -104,9 +115,9 @@ _CONTACT_CHOICES = ["sine", "rolling", "coulomb", "tyre"]
               help="Auger design: baseline, two-way, or one defined in --config's [designs] table.")
 @click.option("--model", type=click.Choice(_MODEL_CHOICES), default="paper", show_default=True,
               help="Model variant (see README, 'Model variants').")
-@click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default="sine", show_default=True,
-              help="Tyre contact law (tyre: lateral stiffness and damping in series with a brush patch; "
-                   "see docs/contact.md).")
+@click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
+              help="Tyre contact law [default: the definition's study.contact, the tyre law: lateral stiffness "
+                   "and damping in series with a brush patch (docs/contact.md); sine: the paper's eq. (5)].")
 @click.option("--duration", type=float, default=20.0, show_default=True, help="Simulated time [s].")
 @click.option("--rate", type=float, default=100.0, show_default=True, help="Output sample rate [Hz].")
 @click.option("--method", type=click.Choice(["auto", "transient"]), default="auto", show_default=True,
@@ -127,9 +138,13 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
     from .designs import get_design
     from .simulate import simulate as run
 
+    from .laws import get_law
+
     cfg = _definition(config, sets, require_cycle=False)
     params = cfg.params
     des = get_design(design, cfg.designs)
+    # the study's law unless told otherwise (``physical``: its law at the mixer's own forward speed)
+    contact = contact or get_law(cfg.study.contact).at(standing=params.V <= 0)
     res = run(params, des, model=model, contact=contact, duration=duration, rate=rate, method=method)
     write_simulation(res, out)
     e1, e3 = res.slip_energy
@@ -152,7 +167,8 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
 @click.option("--model", type=click.Choice(_MODEL_CHOICES), default="paper", show_default=True,
               help="Model variant (see docs/model.md).")
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default="sine", show_default=True,
-              help="Tyre contact law (see docs/model.md; the paper's is sine, tyre is docs/contact.md's).")
+              help="Tyre contact law: the paper's sine law, eq. (5), with which the paper computed the figures "
+                   "reproduced (whatever the definition's study.contact); tyre is docs/contact.md's.")
 @_CONFIG_OPT
 @_SET_OPT
 @click.option("--csv", "csv_out", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -165,8 +181,8 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
     params = _definition(config, sets, require_cycle=False).params
     table = reproduction_table(params, model=model, contact=contact, duration=duration)
     if not quiet:
-        click.echo(f"model {model}, contact law {contact}, {duration:g} s from rest; "
-                   "deviation = feedmix / paper - 1")
+        law = "the paper's sine law, eq. (5)" if contact == "sine" else f"{contact} (not the paper's sine law)"
+        click.echo(f"model {model}, contact law {law}, {duration:g} s from rest; deviation = feedmix / paper - 1")
     with_pct = table.assign(deviation=table["deviation"].map(lambda x: f"{x:+.1%}"))
     click.echo(with_pct.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
     if csv_out:
@@ -403,8 +419,9 @@ def _toml_str(value) -> str:
 @click.option("--model", type=click.Choice(["paper", "coupled"]), default=None,
               help="Model the filter linearises (default: fusion.model, paper).")
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
-              help="Contact law the filter linearises (default: fusion.contact, the paper's sine; tyre: its patch "
-                   "held stuck, for standing mixers; docs/fusion.md).")
+              help="Contact law the filter linearises [default: fusion.contact, else the study's law "
+                   "(study.contact, the tyre law: its patch held stuck standing, the rolling law driving; "
+                   "docs/fusion.md)].")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Output folder for fusion.parquet and fusion.json.")
 @_verbosity

@@ -35,7 +35,9 @@ from .designs import resolve_designs
 from .dutycycle import DutyCycle, cycle_from_mapping
 from .errors import FeedmixError, ParameterError
 from .iotools import read_toml
+from .laws import LAWS, get_law
 from .params import MixerParams
+from .settings import STUDY_KEYS, StudySettings  # noqa: F401  (STUDY_KEYS: the [study] keys, from the registry)
 from .wear import WearParams
 
 
@@ -46,24 +48,6 @@ class ConfigError(FeedmixError, ValueError):
 TABLES = ("pipeline", "mixer", "wear", "designs", "duty_cycle", "study", "bands", "calibration", "sensors",
           "fusion", "fleet", "report")
 
-#: [study] keys: default value, type, help.
-STUDY_KEYS = {
-    "baseline": ("baseline", str, "design the improvement is measured against"),
-    "improved": ("two-way", str, "the improved design"),
-    "model": ("paper", str, "model variant: paper, coupled"),
-    "contact": ("sine", str, "contact law: sine, rolling, coulomb, physical (rolling when driving, coulomb at rest)"),
-    "method": ("fast", str, "day simulation: fast (periodic steady state) or transient"),
-    "background": ("distance", str, "background tyre wear per km driven (wear.L_bg_km) or per operating hours "
-                                    "(wear.L_bg)"),
-    "monte_carlo_samples": (1000, int, "samples of the uncertainty study"),
-    "seed": (1, int, "seed of the Monte Carlo"),
-    "timeseries_seconds": (20.0, float, "length of the example time series per design and phase [s]"),
-    "timeseries_rate": (50.0, float, "sample rate of the example time series [Hz]"),
-    "contact_laws": (["sine", "tyre"], list, "contact laws compared side by side with the study's own (sine, "
-                     "rolling, coulomb, tyre, physical); coulomb and physical have no steady state at "
-                     "standstill and integrate those phases (about 40 s of CPU for the default day)"),
-    "gain_map_points": (9, int, "points per axis of the gain map over the study bands of f and omega"),
-}
 CALIBRATION_KEYS = {"tread_csv": (None, str, "CSV of measured tread depths (tyre, hours, depth_mm)"),
                     "design": ("baseline", str, "design the tyres were measured on")}
 SENSOR_KEYS = {"logs": ([], list, "field-log CSV files"), "format": ("auto", str, "logger format or auto"),
@@ -101,7 +85,7 @@ class Config:
     wear: WearParams
     cycle: DutyCycle
     designs: dict
-    study: dict
+    study: StudySettings
     calibration: dict
     sensors: dict
     fusion: dict
@@ -113,6 +97,8 @@ class Config:
     #: The study bands (feedmix.bands.Band, resolved) and the relative spread of the phase durations.
     bands: tuple = ()
     duration_spread: float = 0.3
+    #: One line each for the user: overrides of a mixer value that a phase setting its own does not see.
+    notes: list = field(default_factory=list)
 
     @property
     def base_dir(self) -> Path:
@@ -209,17 +195,20 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
     designs = resolve_designs(raw.get("designs", {}), where)
     if "duty_cycle" not in raw and require_cycle:
         raise ConfigError(f"{where}: no [duty_cycle] table; a pipeline needs a working day")
-    cycle = cycle_from_mapping(raw["duty_cycle"], where) if "duty_cycle" in raw else None
-    study = _section(raw, "study", STUDY_KEYS, where)
+    cycle = cycle_from_mapping(raw["duty_cycle"], where, params) if "duty_cycle" in raw else None
+    try:
+        study = StudySettings.from_table(raw.get("study", {}), where)
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
     for key in ("baseline", "improved"):
         if study[key] not in designs:
             raise ConfigError(f"{where}: study.{key} = {study[key]!r} is not a design; known: {', '.join(designs)}")
-    from .dynamics import CONTACT_LAWS, MODELS
+    from .dynamics import MODELS
 
     if study["model"] not in MODELS:
         raise ConfigError(f"{where}: study.model = {study['model']!r}; known: {', '.join(MODELS)}")
-    if study["contact"] not in (*CONTACT_LAWS, "physical"):
-        raise ConfigError(f"{where}: study.contact = {study['contact']!r}; known: {', '.join(CONTACT_LAWS)}, physical")
+    if study["contact"] not in LAWS:
+        raise ConfigError(f"{where}: study.contact = {study['contact']!r}; known: {', '.join(LAWS)}")
     if study["method"] not in ("fast", "transient"):
         raise ConfigError(f"{where}: study.method = {study['method']!r}; known: fast, transient")
     _check_study_sizes(study, where)
@@ -249,6 +238,8 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
         fusion_settings = FusionSettings().replace(**{k: v for k, v in fusion_raw.items() if k != "calibrate"})
     except FeedmixError as exc:
         raise ConfigError(f"{where}: [fusion] {exc}") from None
+    if "contact" not in fusion_raw:  # the fusion linearises the study's own law unless told otherwise
+        fusion_settings = fusion_settings.replace(contact=get_law(study.contact).fused_as)
     fusion = _section({"fusion": {k: v for k, v in fusion_raw.items() if k == "calibrate"}}, "fusion", FUSION_KEYS,
                       where)
     fleet = _section(raw, "fleet", FLEET_KEYS, where)
@@ -346,24 +337,25 @@ def _check_study_sizes(study: dict, where: str) -> None:
     if not 2 <= k <= MAX_GAIN_MAP_POINTS:
         raise ConfigError(f"{where}: study.gain_map_points = {k} must lie in [2, {MAX_GAIN_MAP_POINTS}] (points per "
                           "axis of the gain map)")
-    from .dynamics import CONTACT_LAWS
-
     laws = study["contact_laws"]
     if len(laws) > MAX_CONTACT_LAWS:
         raise ConfigError(f"{where}: study.contact_laws has {len(laws)} entries; at most {MAX_CONTACT_LAWS}")
     for i, law in enumerate(laws):
-        if law not in (*CONTACT_LAWS, "physical"):
-            raise ConfigError(f"{where}: study.contact_laws[{i}] = {law!r}; known: {', '.join(CONTACT_LAWS)}, physical")
+        if law not in LAWS:
+            raise ConfigError(f"{where}: study.contact_laws[{i}] = {law!r}; known: {', '.join(LAWS)}")
 
 
-def _check_rolling(study: dict, cycle: DutyCycle | None, where: str) -> None:
-    """The ``rolling`` law needs a forward speed: no phase with the auger on may stand (V = 0)."""
-    if cycle is None or "rolling" not in study["contact_laws"]:
+def _check_rolling(study: StudySettings, cycle: DutyCycle | None, where: str) -> None:
+    """A law that needs a forward speed (``rolling``): no phase with the auger on may stand (V = 0)."""
+    if cycle is None:
         return
-    for i, ph in enumerate(cycle.phases, start=1):
-        if ph.omega > 0 and ph.V == 0:
-            raise ConfigError(f"{where}: study.contact_laws names 'rolling', but duty-cycle phase {i} ({ph.name!r}) "
-                              "stands with the auger on (V = 0), where the rolling law has no force; use "
+    for key, names in (("study.contact", [study.contact]), ("study.contact_laws", study.contact_laws)):
+        law = next((n for n in names if LAWS[n].needs_speed), None)
+        standing = next(((i, ph) for i, ph in enumerate(cycle.phases, start=1) if ph.omega > 0 and ph.V == 0), None)
+        if law and standing:
+            i, ph = standing
+            raise ConfigError(f"{where}: {key} names {law!r}, but duty-cycle phase {i} ({ph.name!r}) "
+                              f"stands with the auger on (V = 0), where the {law} law has no force; use "
                               "'physical' (rolling when driving, coulomb at rest) or 'tyre'")
 
 
@@ -533,12 +525,36 @@ def load_config(path: str | Path | None, overrides=(), require_cycle: bool = Tru
             raise ConfigError(f"-S {text!r}: unknown table {key_path[0]!r}; known tables: {', '.join(TABLES)}")
         merged = deep_merge(merged, key_path, value)
     try:
-        return from_dict(merged, path, require_cycle)
+        cfg = from_dict(merged, path, require_cycle)
     except FeedmixError:
         blame = _blame_override(raw, overrides, path, require_cycle) if overrides else None
         if blame is None:
             raise
         raise ConfigError(blame) from None
+    cfg.notes = _shadowed_overrides(merged, overrides)
+    return cfg
+
+
+def _shadowed_overrides(raw: dict, overrides) -> list[str]:
+    """One line per mixer override that a duty-cycle phase does not see because it sets its own value."""
+    from .dutycycle import INHERITED
+
+    phases = (raw.get("duty_cycle") or {}).get("phases") or []
+    by_param = {name: key for key, name in INHERITED.items()}
+    notes = []
+    for text in overrides:
+        key_path, _ = parse_set(text)
+        if len(key_path) != 2 or key_path[0] != "mixer" or key_path[1] not in by_param:
+            continue
+        key = by_param[key_path[1]]
+        own = [f"{ph.get('name')!r} ({key} = {ph[key]!r})" for ph in phases if isinstance(ph, dict) and key in ph]
+        if not own:
+            continue
+        rest = ("no phase takes it" if len(own) == len(phases) else "the other phases take it")
+        notes.append(f"-S {text}: duty-cycle phase{'s' if len(own) > 1 else ''} {', '.join(own)} "
+                     f"set{'' if len(own) > 1 else 's'} {key} and keep{'' if len(own) > 1 else 's'} it; {rest} "
+                     f"(set duty_cycle.phases' {key} to move a phase's own)")
+    return notes
 
 
 def _blame_override(raw: dict, overrides, path: Path, require_cycle: bool) -> str | None:

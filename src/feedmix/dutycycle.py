@@ -50,24 +50,20 @@ import pandas as pd
 from . import dynamics as dyn
 from .designs import Design, name_problem
 from .errors import FeedmixError, ParameterError, SimulationError
+from .laws import DEFAULT_LAW, get_law, orbit_settings
 from .params import MixerParams
 from .simulate import periodic_orbit, simulate
 
-#: Largest integration step of the periodic orbits [s], per contact law.  The ``tyre`` law's orbits
-#: are taken at 2.5 ms (at the RK4 stability limit of its 26 kg wheels on the tyre damper): against
-#: 0.25 ms the mean slip power differs by <= 1e-5 relative, stick, sliding and rolling alike.
-ORBIT_MAX_STEP = {"tyre": 2.5e-3}
-#: Closure tolerance of the periodic orbits [-], per contact law (default 1e-10).  The ``tyre`` law's
-#: Newton shooting converges quadratically; at 1e-6 its mean slip powers differ from those at 1e-10
-#: by less than 1e-6 relative (a test holds the day to 1e-5), and the MC needs one Newton step less.
-ORBIT_TOL = {"tyre": 1e-6}
-
-#: Keys of a phase table, with their unit and whether they are required.
+#: Keys of a phase table, with their unit and whether they are required.  A phase that leaves out
+#: omega, f, V or mass_start inherits the mixer's value (:data:`INHERITED`).
 PHASE_KEYS = {
-    "name": ("", True), "duration": ("s", True), "omega": ("rad s^-1", True), "mass_start": ("kg", True),
-    "mass_end": ("kg", False), "V": ("m s^-1", True), "f": ("1", True), "repeats": ("1", False),
+    "name": ("", True), "duration": ("s", True), "omega": ("rad s^-1", False), "mass_start": ("kg", False),
+    "mass_end": ("kg", False), "V": ("m s^-1", False), "f": ("1", False), "repeats": ("1", False),
     "source": ("", False),
 }
+#: Phase keys a phase inherits from the mixer ([mixer], :class:`feedmix.params.MixerParams`) when it does
+#: not set them: phase key -> mixer parameter (a phase's mass ramp starts at the mixer's m).
+INHERITED = {"omega": "omega", "f": "f", "V": "V", "mass_start": "m"}
 CYCLE_KEYS = {"name", "phases", "operating_days_per_year", "hopper_includes_mixture", "source"}
 #: Most occurrences of a phase per day (assumed: a feeding day has a handful of batches; the transient
 #: method integrates every occurrence on its own).
@@ -140,15 +136,30 @@ class DutyCycle:
                 if ph.repeats > i:
                     yield ph
 
-    def scaled(self, durations=None, mass_scale: float = 1.0, omega_scale: float = 1.0, f=None) -> "DutyCycle":
-        """A copy with phase durations replaced/scaled masses, auger speeds and friction (for studies)."""
+    def scaled(self, durations=None, mass_scale: float = 1.0, omega_scale: float = 1.0, f=None,
+               f_scale: float = 1.0) -> "DutyCycle":
+        """A copy with phase durations replaced and masses, auger speeds and friction scaled (for studies).
+
+        ``f`` sets every phase's friction coefficient; ``f_scale`` scales each phase's own, so a
+        phase that sets another f than its neighbours keeps its place in the band.
+        """
         phases = []
         for i, ph in enumerate(self.phases):
             phases.append(Phase(ph.name, ph.duration if durations is None else float(durations[i]),
                                 ph.omega * omega_scale, ph.mass_start * mass_scale, ph.mass_end * mass_scale,
-                                ph.V, ph.f if f is None else float(f), ph.repeats, ph.source))
+                                ph.V, ph.f * f_scale if f is None else float(f), ph.repeats, ph.source))
         return DutyCycle(tuple(phases), self.operating_days_per_year, self.hopper_includes_mixture, self.name,
                          self.source)
+
+    def with_mixer(self, params: MixerParams, values: dict) -> "DutyCycle":
+        """The cycle with the mixer's ``values`` (m, omega, f) moved from ``params``'s: each phase's own
+        value scaled by new / old (a band follows its value; an f of 0 is set instead)."""
+        def scale(name):
+            old = getattr(params, name)
+            return values.get(name, old) / old if old else 1.0
+        f = values.get("f") if "f" in values and params.f == 0 else None
+        return self.scaled(mass_scale=scale("m"), omega_scale=scale("omega"), f=f,
+                           f_scale=scale("f") if f is None else 1.0)
 
 
 def phase_params(params: MixerParams, phase: Phase, mass: float, cycle: DutyCycle) -> MixerParams:
@@ -161,14 +172,13 @@ def phase_params(params: MixerParams, phase: Phase, mass: float, cycle: DutyCycl
 
 
 def phase_contact(contact: str, phase: Phase) -> str:
-    """Contact law of a phase: ``physical`` is ``rolling`` while driving and ``coulomb`` at standstill."""
-    if contact == "physical":
-        return "rolling" if phase.V > 0 else "coulomb"
-    return contact
+    """Kernel contact law of a phase (:meth:`feedmix.laws.ContactModel.of_phase`: ``physical`` is ``rolling``
+    while driving and ``coulomb`` at standstill)."""
+    return get_law(contact).of_phase(phase)
 
 
 def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper",
-                     contact: str = "sine", exponent: float = 1.0, p_ref: float = 1000.0,
+                     contact: str = DEFAULT_LAW, exponent: float = 1.0, p_ref: float = 1000.0,
                      nodes: int = 3, fallback: bool | None = None, notes: list | None = None) -> np.ndarray:
     """Steady-state mean of ``p_ref (P / p_ref)^n`` per phase and wheel [W], shape (n_phases, 2).
 
@@ -190,7 +200,7 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
         Receives one sentence per phase node that took the fall-back, with the reason.
     """
     if fallback is None:
-        fallback = any(phase_contact(contact, ph) in dyn.STATEFUL_LAWS for ph in cycle.phases)
+        fallback = any(get_law(phase_contact(contact, ph)).stateful for ph in cycle.phases)
     out = np.zeros((len(cycle.phases), 2))
     x, w = np.polynomial.legendre.leggauss(nodes)
     for i, ph in enumerate(cycle.phases):
@@ -202,7 +212,7 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
         law = phase_contact(contact, ph)
         for m, wt in zip(masses, weights):
             pp = phase_params(params, ph, float(m), cycle)
-            if law != "rolling" and law not in dyn.STATEFUL_LAWS:  # V only enters the rolling and tyre laws
+            if not (get_law(law).needs_speed or get_law(law).stateful):  # V only enters the rolling and tyre laws
                 pp = pp.replace(V=params.V)
             try:
                 out[i] += wt * steady_power(pp, design, model, law, exponent, p_ref)
@@ -220,8 +230,8 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
 def steady_power(params: MixerParams, design: Design, model: str, contact: str, exponent: float = 1.0,
                  p_ref: float = 1000.0) -> np.ndarray:
     """Mean wear work rate [W] of wheels 1 and 3 on the periodic steady state (cached; do not modify)."""
-    out = periodic_orbit(params, design, model, contact, max_step=ORBIT_MAX_STEP.get(contact, 1e-3),
-                         tol=ORBIT_TOL.get(contact, 1e-10)).mean_power_law(exponent, p_ref)
+    max_step, tol = orbit_settings(contact)
+    out = periodic_orbit(params, design, model, contact, max_step=max_step, tol=tol).mean_power_law(exponent, p_ref)
     out.flags.writeable = False
     return out
 
@@ -276,7 +286,7 @@ class DayResult:
 
 
 def day_slip_energy(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper",
-                    contact: str = "sine", method: str = "fast", exponent: float = 1.0, p_ref: float = 1000.0,
+                    contact: str = DEFAULT_LAW, method: str = "fast", exponent: float = 1.0, p_ref: float = 1000.0,
                     max_step: float = 1e-3, rate: float = 20.0, progress=None) -> DayResult:
     """Slip energy per phase and wheel over one day of the duty cycle.
 
@@ -346,12 +356,15 @@ def day_slip_energy(params: MixerParams, design: Design, cycle: DutyCycle, model
 # ---------------------------------------------------------------------------------------------- TOML
 
 
-def cycle_from_mapping(data: dict, where: str = "duty cycle") -> DutyCycle:
+def cycle_from_mapping(data: dict, where: str = "duty cycle", params: MixerParams | None = None) -> DutyCycle:
     """Build and validate a duty cycle from a ``[duty_cycle]`` TOML table.
 
-    Every broken rule raises :class:`DutyCycleError` naming ``where``, the
-    phase (number and name) and the rule.
+    A phase that leaves out omega, f, V or mass_start takes the mixer's value from
+    ``params`` (:data:`INHERITED`; the paper's when omitted), so a value set once in
+    ``[mixer]`` reaches every phase that does not set its own.  Every broken rule
+    raises :class:`DutyCycleError` naming ``where``, the phase (number and name) and the rule.
     """
+    params = params if params is not None else MixerParams()
     if not isinstance(data, dict):
         raise DutyCycleError(f"{where}: [duty_cycle] must be a table")
     unknown = set(data) - CYCLE_KEYS
@@ -381,6 +394,8 @@ def cycle_from_mapping(data: dict, where: str = "duty cycle") -> DutyCycle:
                     raise DutyCycleError(f"{label}: {key} = {v!r} is not a finite number "
                                          f"[{PHASE_KEYS[key][0]}]")
                 vals[key] = float(v)
+        for key, name in INHERITED.items():
+            vals.setdefault(key, float(getattr(params, name)))
         vals.setdefault("mass_end", vals["mass_start"])
         rules = [
             (vals["duration"] > 0, f"duration = {vals['duration']:g} s must be > 0"),

@@ -39,7 +39,11 @@ def load_cycle(path) -> DutyCycle:
     data = read_toml(path)
     if "duty_cycle" not in data:
         raise DutyCycleError(f"{path}: no [duty_cycle] table")
-    return cycle_from_mapping(data["duty_cycle"], str(path))
+    from .params import MixerParams
+
+    # a phase inherits the file's [mixer] values it does not set (the paper's without a [mixer])
+    return cycle_from_mapping(data["duty_cycle"], str(path),
+                              MixerParams.from_mapping(data.get("mixer", {}), where=f"{path} [mixer]"))
 
 
 def csv_lines(path, max_bytes: int | None = None) -> tuple[list[tuple[int, str]], list[str]]:

@@ -48,8 +48,16 @@ from .bands import DURATION_SPREAD  # relative spread of each phase duration (as
 from .designs import DESIGNS, Design, get_design, net_unbalance
 from .dutycycle import DayResult, DutyCycle, day_slip_energy, phase_contact, phase_mean_power, phase_params
 from .errors import SimulationError
+from .laws import PAPER_LAW, get_law
 from .params import MixerParams
+from .settings import StudySettings
 from .wear import WearParams
+
+#: The study's defaults: the one registry (:class:`feedmix.settings.StudySettings`).
+_DEFAULTS = StudySettings()
+
+#: Mixer parameters the phases carry: a sample of one moves every phase's value (:meth:`DutyCycle.with_mixer`).
+PHASE_VALUES = ("m", "omega", "f")
 
 #: The paper's claim: the two-way auger makes the tyres last 16-20 % longer (Abstract, Conclusions 3).
 PAPER_CLAIM = (0.16, 0.20)
@@ -278,10 +286,6 @@ class GainMap:
     contact: str
 
 
-#: Contact laws without a periodic steady state at standstill (the regularised Coulomb law):
-#: every day on them integrates the standing phases, too slow for a map of many days.
-NO_STANDSTILL_ORBIT = ("coulomb", "physical")
-
 #: The laws :meth:`Study.contact_comparison` sets side by side (the study's own law is added).
 COMPARED_LAWS = ("sine", "physical", "tyre")
 
@@ -330,7 +334,9 @@ class Study:
     baseline, improved : str
         Names of the designs compared.
     model, contact, method : str
-        Model variant, contact law and day method (:func:`feedmix.dutycycle.day_slip_energy`).
+        Model variant, contact law and day method (:func:`feedmix.dutycycle.day_slip_energy`); their
+        defaults, and ``background``'s, are the one registry's (:class:`feedmix.settings.StudySettings`:
+        paper, tyre, fast, distance), the same as a definition that leaves them out.
     claim : (float, float)
         The gain band checked [-] (:data:`PAPER_CLAIM`).
     duration_spread : float
@@ -339,25 +345,26 @@ class Study:
     Examples
     --------
     >>> from feedmix.dutycycle import DutyCycle, Phase
-    >>> day = DutyCycle((Phase("mixing", 600.0, 3.14, 4000.0, 4000.0, 0.0, 0.5, 1),))
+    >>> day = DutyCycle((Phase("mixing", 600.0, 3.14, 4000.0, 4000.0, 0.0, 0.5, 1),
+    ...                  Phase("drive", 600.0, 3.14, 4000.0, 4000.0, 1.4, 0.5, 1)))
     >>> c = Study(MixerParams(), WearParams(), day).compare()
-    >>> round(c.ratio, 2), c.meta["baseline"], c.meta["improved"]
-    (0.25, 'baseline', 'two-way')
+    >>> round(c.ratio, 2), c.meta["contact"], c.meta["background"]
+    (0.2, 'tyre', 'distance')
     """
 
     params: MixerParams
     wear: WearParams
     cycle: DutyCycle
     designs: Mapping = field(default_factory=lambda: dict(DESIGNS))
-    baseline: str = "baseline"
-    improved: str = "two-way"
-    model: str = "paper"
-    contact: str = "sine"
-    method: str = "fast"
+    baseline: str = _DEFAULTS.baseline
+    improved: str = _DEFAULTS.improved
+    model: str = _DEFAULTS.model
+    contact: str = _DEFAULTS.contact
+    method: str = _DEFAULTS.method
     claim: tuple = PAPER_CLAIM
     duration_spread: float = DURATION_SPREAD
     #: Background wear per operating ``hours`` (L_bg) or per ``distance`` driven (L_bg_km).
-    background: str = "hours"
+    background: str = _DEFAULTS.background
     #: The study bands (:func:`feedmix.bands.resolve_bands`); empty: the parameters' default bands.
     bands: tuple = ()
 
@@ -430,7 +437,7 @@ class Study:
         They set feedmix against the paper's Fig. 3, 4, 6 and 7, which the paper computed with
         that law, whatever law the study's day uses (its phase windows and the day do).
         """
-        return "sine"
+        return PAPER_LAW
 
     # ------------------------------------------------------------------------------ comparison
     def compare(self, days: Mapping[str, DayResult] | None = None, wear: WearParams | None = None) -> Comparison:
@@ -532,19 +539,18 @@ class Study:
     def evaluate(self, row: Mapping[str, float]) -> dict:
         """Gain, lives, share and ratio for one sample of the uncertain parameters (by column name).
 
-        The mixer's m, omega and f act through the phases, which set them
-        (:meth:`feedmix.dutycycle.DutyCycle.scaled`); a sample without a steady
-        state returns NaN and its ``failure``.
+        The mixer's m, omega and f act through the phases, each phase's own value
+        scaled by sample / set value (:meth:`feedmix.dutycycle.DutyCycle.with_mixer`);
+        a sample without a steady state returns NaN and its ``failure``.
         """
         durations = [row.get(f"duration_{ph.name}", ph.duration) for ph in self.cycle.phases]
         w = self.effective_wear(self.wear.replace(**{k[5:]: v for k, v in row.items() if k.startswith("wear_")}),
                                 durations)
         p = self.params
-        c = self.cycle.scaled(mass_scale=row.get("mixer_m", p.m) / p.m,
-                              omega_scale=row.get("mixer_omega", p.omega) / p.omega, f=row.get("mixer_f"))
-        # the mixer's other sampled parameters (the tyre law's) act directly; m, omega and f through the phases
-        p = p.replace(**{k[6:]: v for k, v in row.items() if k.startswith("mixer_")
-                         and k not in ("mixer_m", "mixer_omega", "mixer_f")})
+        # m, omega and f act through the phases: each phase's own value moves with the mixer's (a phase that
+        # sets its own f keeps its place in the band); the mixer's other sampled parameters act directly
+        c = self.cycle.with_mixer(p, {k: row[f"mixer_{k}"] for k in PHASE_VALUES if f"mixer_{k}" in row})
+        p = p.replace(**{k[6:]: v for k, v in row.items() if k.startswith("mixer_") and k[6:] not in PHASE_VALUES})
         dur = np.array([d * ph.repeats for d, ph in zip(durations, self.cycle.phases)])
         op_s = float(dur.sum())
         rates = []
@@ -668,27 +674,44 @@ class Study:
     def gain_map(self, f_values, omega_values, mapper: Callable | None = None) -> GainMap:
         """G over a grid of friction coefficient and auger speed, with the breakaway lines.
 
-        The map is of the study's law, but for the laws without a standstill steady state
-        (:data:`NO_STANDSTILL_ORBIT`), whose every day integrates the standing phases: their
-        map is of the ``tyre`` law (``GainMap.contact`` says which).
+        Each grid point is this study (its wear, background, designs, model) on the cycle with
+        the mixer's f and the fastest phase's auger speed moved to the point
+        (:meth:`feedmix.dutycycle.DutyCycle.with_mixer`; the phases' speeds scaled together),
+        by the fast day method.  The map is of the study's law, but for a law without a
+        standstill steady state, whose every day integrates the standing phases: its map is of
+        the law its registry entry names (:attr:`feedmix.laws.ContactModel.map_as`, the ``tyre``
+        law; ``GainMap.contact`` says which).
 
         Parameters
         ----------
         f_values : sequence of float
-            Friction coefficients [-].
+            Friction coefficients [-] of the mixer (phases that set their own f move with it).
         omega_values : sequence of float
             Auger speeds [rad s^-1] of the fastest phase.
         mapper : callable, optional
             As in :meth:`contact_comparison` (one task per f).
         """
-        from .breakaway import breakaway_lines, gain_map
+        import dataclasses
 
-        law = "tyre" if self.contact in NO_STANDSTILL_ORBIT else self.contact
-        table = gain_map(self.params, self.wear, self.cycle, f_values, omega_values, (self.baseline, self.improved),
-                         self.model, law, self.designs, mapper=mapper)
+        from .breakaway import breakaway_lines
+
+        law = get_law(self.contact).map_as
+        study = dataclasses.replace(self, contact=law, method="fast")
+        omegas = tuple(float(w) for w in np.asarray(omega_values, dtype=float))
+        tasks = [GainMapTask(study, float(f), omegas) for f in np.asarray(f_values, dtype=float)]
+        rows = [row for out in (mapper or map)(_gain_map_row, tasks) for row in out]
+        table = pd.DataFrame(rows, columns=["f", "omega", "gain", "ratio", "share", "contact"])
         lines = breakaway_lines(self.params, self.cycle, omega_values, (self.baseline, self.improved), self.model,
                                 self.designs)
         return GainMap(table, lines, law)
+
+    def at_point(self, f: float, omega: float) -> "Study":
+        """This study with the mixer's f [-] and the fastest phase's auger speed omega [rad s^-1] moved there."""
+        import dataclasses
+
+        w_ref = max(ph.omega for ph in self.cycle.phases)
+        w_mixer = self.params.omega * omega / w_ref if w_ref > 0 else self.params.omega
+        return dataclasses.replace(self, cycle=self.cycle.with_mixer(self.params, {"f": f, "omega": w_mixer}))
 
     # --------------------------------------------------------------------------- design ratios
     def slip_ratios(self, cycle: DutyCycle, own: str, designs, variants) -> tuple[dict, list]:
@@ -728,7 +751,7 @@ class Study:
                     self.params, get_design(d, self.designs), cycle, model, law, fallback=False)).sum() / 2)
                         for d in dict.fromkeys([own, *designs])}
             law = contact
-            if contact in ("coulomb", "physical") and any(ph.V == 0 and ph.omega > 0 for ph in cycle.phases):
+            if not get_law(contact).standstill_orbit and any(ph.V == 0 and ph.omega > 0 for ph in cycle.phases):
                 # Coulomb friction at standstill has no steady state without damping (the stuck wheels' free
                 # oscillation never dies out); the tyre law has the same friction limit with the carcass's
                 # damping (docs/contact.md), so its design ratio stands in
@@ -856,6 +879,25 @@ def _window_row(design: str, phase: str, p: MixerParams, res, phase_power: float
             "window_slip_power": float((df["slip_power_1"] + df["slip_power_3"]).mean() / 2),
             "phase_slip_power": phase_power,
             "max_wheel_asymmetry": float((df["x1"] - df["x3"]).abs().max())}
+
+
+@dataclass(frozen=True)
+class GainMapTask:
+    """One row of the gain map, for a worker: the study (on the map's law) at one f [-], every omega [rad s^-1]."""
+
+    study: Study
+    f: float
+    omegas: tuple
+
+
+def _gain_map_row(task: GainMapTask) -> list[dict]:
+    """The gain map's points at one friction coefficient (runs on a worker)."""
+    rows = []
+    for w in task.omegas:
+        cmp_ = task.study.at_point(task.f, w).compare()
+        rows.append({"f": task.f, "omega": w, "gain": cmp_.gain, "ratio": cmp_.ratio, "share": cmp_.share,
+                     "contact": task.study.contact})
+    return rows
 
 
 def _day_task(args):

@@ -23,7 +23,7 @@ ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
 
 def pair(cfg, method):
     steady_power.cache_clear()  # no help from earlier runs
-    return [day_slip_energy(cfg.params, DESIGNS[d], cfg.cycle, method=method) for d in ("baseline", "two-way")]
+    return [day_slip_energy(cfg.params, DESIGNS[d], cfg.cycle, contact="sine", method=method) for d in ("baseline", "two-way")]
 
 
 def main():

@@ -192,6 +192,8 @@ def run(config=None, out=None, sets=(), sensors=(), force=False, from_stage=None
                   + f", run folder {_display(root)}")
         for note in store.recover(root):
             echo.detail(note)
+        for note in cfg.notes:
+            echo.line(f"feedmix: note: {note}")
         _write_run_files(root, cfg, sets, sensors)
         lock = store.LockFile(root)
         flat = effective_config(cfg)

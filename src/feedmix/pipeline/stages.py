@@ -566,13 +566,15 @@ def get_stage(name: str) -> Stage:
 def effective_config(cfg: Config) -> dict:
     """Flat ``{dotted.key: value}`` view of the definition with every default filled in."""
     tables = {
-        "mixer": cfg.params.to_dict(), "wear": cfg.wear.to_dict(), "study": cfg.study,
+        "mixer": cfg.params.to_dict(), "wear": cfg.wear.to_dict(), "study": cfg.study.to_dict(),
         "calibration": cfg.calibration, "sensors": cfg.sensors,
         "fusion": {**dataclasses.asdict(cfg.fusion_settings), "calibrate": cfg.fusion["calibrate"]},
         "fleet": cfg.fleet,
         "bands": {**{b.key: [b.low, b.high, b.distribution] for b in cfg.bands},
                   "duty_cycle.duration_spread": cfg.duration_spread},
-        "duty_cycle": cfg.raw.get("duty_cycle", {}),
+        # the phases as resolved (a value a phase inherits from [mixer] is its own here)
+        "duty_cycle": ({**cfg.raw.get("duty_cycle", {}), "phases": [dataclasses.asdict(ph) for ph in cfg.cycle.phases]}
+                       if cfg.cycle is not None else cfg.raw.get("duty_cycle", {})),
         "designs": cfg.raw.get("designs", {}),
         "report": cfg.raw.get("report", {}),
     }
