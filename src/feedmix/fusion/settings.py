@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from .. import dynamics as dyn
 from ..errors import ParameterError
+from ..laws import KERNEL_LAWS, PAPER_LAW
 from . import kalman
 from . import statespace as ss
 
@@ -100,7 +100,9 @@ class FusionSettings:
 
     sensor_height: float | None = None
     model: str = "paper"
-    contact: str = "sine"
+    #: The filter's own default, the paper's law; a definition's fusion takes the study's law
+    #: (:func:`feedmix.config.from_dict`: ``fusion.contact`` unset is ``study.contact``'s fused law).
+    contact: str = PAPER_LAW
     accel_noise: float | None = None
     hub_noise: float | None = None
     quiet_start: float | None = None
@@ -156,9 +158,9 @@ def _convert_setting(key, value, default):
     if key == "model" and value not in ss.SUPPORTED_MODELS:
         raise ParameterError(f"fusion setting 'model': {value!r} cannot be fused; supported models: "
                              f"{', '.join(ss.SUPPORTED_MODELS)}")
-    if key == "contact" and value not in dyn.CONTACT_LAWS:
-        raise ParameterError(f"fusion setting 'contact': {value!r} is not a contact law; known laws: "
-                             f"{', '.join(dyn.CONTACT_LAWS)}")
+    if key == "contact" and value not in KERNEL_LAWS:
+        raise ParameterError(f"fusion setting 'contact': {value!r} is not a contact law the filter can linearise; "
+                             f"known laws: {', '.join(KERNEL_LAWS)}")
     if key in ("model", "contact"):
         return value
     if isinstance(default, bool):

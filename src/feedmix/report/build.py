@@ -184,7 +184,8 @@ class _Figures:
 
 # ---------------------------------------------------------------------------------------------- sections
 
-def _roles(run: Run) -> dict:
+def design_roles(run: Run) -> dict:
+    """``{design name: "baseline" | "improved"}`` of the run's comparison."""
     c = run.wear_summary.get("comparison", {})
     return {c.get("baseline", "baseline"): "baseline", c.get("improved", "two-way"): "improved"}
 
@@ -264,7 +265,7 @@ def headline_section(run: Run, fig: _Figures) -> Section:
         blocks.append(Para(f"{failed} of the {g['n']} Monte Carlo samples have no result and are left out of the "
                            f"interval, so the percentiles describe only the samples that have one ({reasons}). "
                            "Their parameters are in datasets/gain, column 'failure'.", "warning"))
-    roles = list(_roles(run))
+    roles = list(design_roles(run))
     blocks.append(Para(f"Study settings: model {c['model']}, contact law {c['contact']}, day method "
                        f"{c['method']}, {num(c['operating_hours_per_day'])} operating hours per day; "
                        f"designs {roles[0]} against {roles[1]}."))
@@ -347,7 +348,7 @@ def reproduction_section(run: Run) -> Section:
 
 
 def timeseries_section(run: Run, fig: _Figures) -> Section:
-    roles = _roles(run)
+    roles = design_roles(run)
     frames = {(d, r): run.timeseries[(d, "paper")] for d, r in roles.items() if (d, "paper") in run.timeseries}
     blocks = []
     if not frames:
@@ -385,7 +386,7 @@ def timeseries_section(run: Run, fig: _Figures) -> Section:
 
 
 def wear_section(run: Run, fig: _Figures) -> Section:
-    roles = _roles(run)
+    roles = design_roles(run)
     c = run.wear_summary["comparison"]
     wear_p = run.wear_summary["params"]["wear"]
     blocks = [fig("slip_energy", fg.slip_energy_bars(run.wear, roles),

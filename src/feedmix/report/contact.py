@@ -10,20 +10,15 @@ from __future__ import annotations
 import math
 
 from . import figures as fg
-from .build import Run, _roles, num, pct
+from ..laws import LAWS
+from .build import Run, design_roles, num, pct
 from .document import Para, Section, Table
 
 #: The catalog entries this section formats (all written by the ``contact`` stage).
 READS = ("contact_laws", "breakaway", "gain_map", "breakaway_lines", "contact_summary")
 
-#: How each contact law is described in the table.
-LAW_TEXT = {
-    "sine": "sine: the paper's F_k sin(v), eq. (5)",
-    "physical": "physical: rolling tanh law when driving, regularised Coulomb standing",
-    "tyre": "tyre: carcass spring-damper and brush patch with relaxation length",
-    "rolling": "rolling: F_k tanh(C_α v / (V F_k))",
-    "coulomb": "coulomb: regularised sign law",
-}
+#: How each contact law is described in the table (the law registry's line).
+LAW_TEXT = {name: law.description for name, law in LAWS.items()}
 
 
 def _kn(x) -> str:
@@ -54,7 +49,7 @@ def contact_section(run: Run, fig) -> Section:
         return Section("contact", "Contact law", [Para("This run has no contact-law comparison (datasets/"
                                                        "contact_laws): run the pipeline's contact stage.", "warning")])
     summary, laws, margins = data["contact_summary"], data["contact_laws"], data["breakaway"]
-    roles = _roles(run)
+    roles = design_roles(run)
     names = list(roles)
     study = summary["study_contact"]
     lead = ("**Why the tyre law is the default.** " if study == "tyre" else
