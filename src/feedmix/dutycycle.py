@@ -53,6 +53,7 @@ from .errors import FeedmixError, ParameterError, SimulationError
 from .laws import DEFAULT_LAW, get_law, orbit_settings
 from .params import MixerParams
 from .simulate import periodic_orbit, simulate
+from .wear import wear_work
 
 #: Keys of a phase table, with their unit and whether they are required.  A phase that leaves out
 #: omega, f, V or mass_start inherits the mixer's value (:data:`INHERITED`).
@@ -255,7 +256,7 @@ def transient_phase_power(params: MixerParams, design: Design, model: str, conta
     res = simulate(params, design, model, contact, duration=duration, rate=rate)
     if exponent == 1.0:
         return res.slip_energy / duration
-    return np.trapezoid(p_ref * (np.maximum(res.slip_power, 0.0) / p_ref) ** exponent, res.t, axis=0) / duration
+    return np.trapezoid(wear_work(res.slip_power, exponent, p_ref), res.t, axis=0) / duration
 
 
 @dataclass
@@ -339,7 +340,7 @@ def day_slip_energy(params: MixerParams, design: Design, cycle: DutyCycle, model
             y, t = res.final_state.copy(), t + ph.duration
             y[dyn.energy_states(law)] = 0.0
             work = res.slip_energy if exponent == 1.0 else np.trapezoid(
-                p_ref * (np.maximum(res.slip_power, 0.0) / p_ref) ** exponent, res.t, axis=0)
+                wear_work(res.slip_power, exponent, p_ref), res.t, axis=0)
             r = rows[ph.name]
             rows[ph.name] = [r[0] + res.slip_energy[0], r[1] + res.slip_energy[1], r[2] + work[0], r[3] + work[1]]
     else:

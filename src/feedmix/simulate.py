@@ -54,6 +54,7 @@ from . import dynamics as dyn
 from .designs import Design, get_design, net_unbalance
 from .errors import ParameterError, SimulationError
 from .params import MixerParams
+from .wear import wear_work
 
 #: Output columns of :meth:`SimulationResult.to_pandas` with their units.
 COLUMNS = {
@@ -520,8 +521,7 @@ class PeriodicOrbit:
         """
         if exponent == 1.0:
             return self.mean_slip_power
-        power = np.maximum(self.slopes[:-1, 8:10], 0.0)
-        return p_ref * np.mean((power / p_ref) ** exponent, axis=0)
+        return np.mean(wear_work(self.slopes[:-1, 8:10], exponent, p_ref), axis=0)
 
 
 def _monodromy(jac: np.ndarray, period: float) -> np.ndarray:

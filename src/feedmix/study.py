@@ -422,11 +422,11 @@ class Study:
         1 W times p_ref^(1 - n)).
         """
         out = {name: self.day(name, progress) for name in (self.baseline, self.improved)}
-        n = self.wear.exponent
-        if self.wear.p_ref == 0 and n != 1:
-            p_ref = float(np.mean(out[self.baseline].slip_energy)) / self.cycle.operating_seconds_per_day
+        law = wm.WearLaw(self.wear)
+        p_ref = law.p_ref_from(float(np.mean(out[self.baseline].slip_energy)) / self.cycle.operating_seconds_per_day)
+        if p_ref is not None:
             for day in out.values():
-                day.table[["wear_work_1", "wear_work_3"]] *= p_ref ** (1 - n)
+                day.table[["wear_work_1", "wear_work_3"]] *= law.rescale(p_ref)
                 day.meta["p_ref"] = p_ref
         return out
 
@@ -553,18 +553,16 @@ class Study:
         p = p.replace(**{k[6:]: v for k, v in row.items() if k.startswith("mixer_") and k[6:] not in PHASE_VALUES})
         dur = np.array([d * ph.repeats for d, ph in zip(durations, self.cycle.phases)])
         op_s = float(dur.sum())
-        rates = []
+        law, rates, scale = wm.WearLaw(w), [], 1.0
         for d in self.pair:
             try:
                 powers = phase_mean_power(p, d, c, self.model, self.contact, w.exponent, w.p_ref or 1.0)
-                if w.p_ref == 0 and w.exponent != 1 and d is self.pair[0]:  # p_ref from the data (:meth:`days`)
+                if d is self.pair[0] and not law.linear_in_energy and w.p_ref == 0:  # p_ref from the data (:meth:`days`)
                     slip = phase_mean_power(p, d, c, self.model, self.contact, 1.0, 1.0)
-                    scale = (float(np.mean((dur[:, None] * slip).sum(axis=0))) / op_s) ** (1 - w.exponent)
+                    scale = law.rescale(law.p_ref_from(float(np.mean((dur[:, None] * slip).sum(axis=0))) / op_s))
             except SimulationError as exc:  # e.g. the sine law driven past its monotonic range near resonance
                 return _failed(str(exc))
-            rates.append((dur[:, None] * powers).sum(axis=0) / op_s)
-        if w.p_ref == 0 and w.exponent != 1:
-            rates = [r * scale for r in rates]
+            rates.append((dur[:, None] * powers).sum(axis=0) / op_s * scale)
         rule = _gain_rule(*rates, w)
         return {k: rule[k] for k in ("gain", "life_baseline", "life_improved", "share", "ratio")} | {"failure": None}
 

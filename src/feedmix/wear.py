@@ -101,13 +101,46 @@ def usable_depth(w: WearParams) -> float:
     return w.tread_depth * w.replacement_wear
 
 
+def slip_depth(k_a, wear_work, area: float):
+    """Tread depth worn by slip, k_a W / A_tread [m] (of a wear work W [J]; of a rate [W]: [m s^-1]).
+
+    The one slip-wear formula (module docstring): the study's tyres, the calibration and the
+    fleet's samples (k_a an array) all take it from here.
+
+    Parameters
+    ----------
+    k_a : array_like
+        Abradability [mm^3 J^-1].
+    wear_work : array_like
+        Wear work [J], or its rate [W] (the slip energy for n = 1).
+    area : float
+        Worn tread band A_tread [m^2] (:func:`tread_area`).
+    """
+    return np.asarray(k_a, dtype=float) * MM3 * np.asarray(wear_work, dtype=float) / area
+
+
+def background_depth(exposure, L_bg, usable: float):
+    """Tread depth worn by the background, usable x exposure / L_bg [m].
+
+    Parameters
+    ----------
+    exposure : array_like
+        Operating hours [h], or km driven [km] for a life per distance.
+    L_bg : array_like
+        Background life in the same unit [h] or [km].
+    usable : float
+        Usable tread depth [m] (:func:`usable_depth`).
+    """
+    return usable * np.asarray(exposure, dtype=float) / np.asarray(L_bg, dtype=float)
+
+
 def background_rate(w: WearParams) -> float:
     """Background tread wear rate w_bg = usable depth / L_bg [m per operating second]."""
     return usable_depth(w) / (w.L_bg * HOUR)
 
 
 def slip_wear_rate(wear_work_rate, w: WearParams):
-    """Tread depth rate from slip, k_a W / A_tread [m s^-1].
+    """Tread depth rate from slip, k_a W / A_tread [m s^-1] (:func:`slip_depth`).
 
     Parameters
     ----------
@@ -115,7 +148,7 @@ def slip_wear_rate(wear_work_rate, w: WearParams):
         Mean of ``p_ref (P / p_ref)^n`` over operating time [W] (the mean slip power for n = 1).
     w : WearParams
     """
-    return w.k_a * MM3 * np.asarray(wear_work_rate, dtype=float) / tread_area(w)
+    return slip_depth(w.k_a, wear_work_rate, tread_area(w))
 
 
 def tyre_life_hours(wear_work_rate, w: WearParams):
@@ -179,3 +212,81 @@ def k_a_for_gain(gain, baseline_work_rate, improved_work_rate, w: WearParams):
     with np.errstate(divide="ignore"):
         return np.where(s < 1, s / (1 - s) * background_rate(w) * tread_area(w) / (baseline_work_rate * MM3),
                         np.inf)
+
+
+def wear_work(power, exponent: float, p_ref: float):
+    """Wear work rate p_ref (P / p_ref)^n [W] of slip power ``power`` [W] (negative power counts as 0).
+
+    Parameters
+    ----------
+    power : array_like
+        Slip power [W].
+    exponent : float
+        Wear-law exponent n [-] (1: energy wear, the power itself).
+    p_ref : float
+        Reference power [W] (docs/model.md, section 9).
+    """
+    power = np.maximum(np.asarray(power, dtype=float), 0.0)
+    return power if exponent == 1.0 else p_ref * (power / p_ref) ** exponent
+
+
+@dataclass(frozen=True)
+class WearLaw:
+    """The wear law as one object: the power term, its normalisation, tread rate, life and the claim's k_a.
+
+    ``dh/dt = k_a p_ref (P / p_ref)^n / A_tread + w_bg`` (module docstring; docs/model.md, section 9).
+    The simulation and the day integrate :meth:`work` of the slip power; the study takes
+    :meth:`p_ref_from` the data when ``p_ref = 0``; the calibration and the fleet fit, which treat
+    the tread loss as k_a times the *slip energy*, check :attr:`linear_in_energy`.
+
+    Examples
+    --------
+    >>> law = WearLaw(WearParams(exponent=1.5, p_ref=100.0))
+    >>> float(law.work(400.0)), law.linear_in_energy
+    (800.0, False)
+    >>> WearLaw(WearParams()).linear_in_energy
+    True
+    """
+
+    params: WearParams
+
+    @property
+    def exponent(self) -> float:
+        """Wear-law exponent n [-]."""
+        return self.params.exponent
+
+    @property
+    def linear_in_energy(self) -> bool:
+        """Tread loss is k_a x slip energy / A_tread (n = 1): the form the calibration and the fleet fit assume."""
+        return self.params.exponent == 1.0
+
+    def work(self, power, p_ref: float | None = None):
+        """Wear work rate p_ref (P / p_ref)^n [W] of slip power ``power`` [W] (negative power counts as 0).
+
+        ``p_ref`` [W] defaults to the parameters' (1 W where it is 0, "from the data", before
+        :meth:`rescale`).
+        """
+        return wear_work(power, self.exponent, p_ref if p_ref is not None else (self.params.p_ref or 1.0))
+
+    def p_ref_from(self, mean_slip_power: float) -> float | None:
+        """The reference power [W]: the set p_ref, or with ``p_ref = 0`` and n != 1 the data's mean slip
+        power (the baseline's per tyre over the operating time); None where no rescaling is due."""
+        if self.params.p_ref == 0 and not self.linear_in_energy:
+            return float(mean_slip_power)
+        return None
+
+    def rescale(self, p_ref: float) -> float:
+        """Factor that turns wear work computed at 1 W into wear work at ``p_ref`` [W]: p_ref^(1 - n)."""
+        return float(p_ref) ** (1.0 - self.exponent)
+
+    def tread_rate(self, work_rate):
+        """Tread depth rate [m s^-1] of slip and background at wear work rate ``work_rate`` [W]."""
+        return background_rate(self.params) + slip_wear_rate(work_rate, self.params)
+
+    def life_hours(self, work_rate):
+        """Operating hours to the replacement depth [h] (:func:`tyre_life_hours`)."""
+        return tyre_life_hours(work_rate, self.params)
+
+    def k_a_for_gain(self, gain, baseline_work_rate, improved_work_rate):
+        """Abradability [mm^3 J^-1] that gives ``gain`` (:func:`k_a_for_gain`)."""
+        return k_a_for_gain(gain, baseline_work_rate, improved_work_rate, self.params)

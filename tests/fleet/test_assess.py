@@ -98,3 +98,11 @@ def test_measured_duty_cycles_and_remaining_lives(twin, result):
     # a tyre with no life left is one whose fitted depth has reached the replacement depth (16 mm x 25 %)
     due = ty["remaining_hours"] == 0
     assert (ty.loc[due, "depth_fitted_mm"] <= 4.0 + 0.3).all() and (ty.loc[~due, "depth_fitted_mm"] > 4.0).all()
+
+
+def test_a_wear_law_that_is_not_energy_wear_is_said(twin, fused, result):
+    """The fit's k_a x slip energy is the energy wear law (n = 1); another exponent is a named warning."""
+    assert not any(w.startswith("wear_law_not_energy") for w in result.summary["warnings"])
+    other = _assess(twin, Study(MixerParams(), WearParams(exponent=1.5), DAY), fused, 4)
+    assert any(w.startswith("wear_law_not_energy: the study's wear law has exponent n = 1.5")
+               for w in other.summary["warnings"])

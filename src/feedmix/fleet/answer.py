@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .wearfit import MM3, _stats
+from .. import wear as wm
+from .wearfit import _stats
 
 
 @dataclass
@@ -80,9 +81,9 @@ def wear_rates(m: MachineInputs, design: str, samples: pd.DataFrame, area: float
     rho = np.array([m.ratio[x][design] for x in v], dtype=float)[:, None]   # (n, 1)
     k = samples["k_a"].to_numpy(float)[:, None]
     c = samples["c"].to_numpy(float)[:, None]
-    mix = k * c * MM3 * s * rho * m.auger_share / area
+    mix = wm.slip_depth(k * c, s * rho * m.auger_share, area)
     per = m.km_per_hour if mode == "distance" else 1.0
-    bg = (usable / samples["L_bg"].to_numpy(float) * per)[:, None]
+    bg = wm.background_depth(per, samples["L_bg"].to_numpy(float), usable)[:, None]
     return mix + bg
 
 
@@ -133,13 +134,13 @@ def tyre_answers(machines: list[MachineInputs], readings: pd.DataFrame, samples:
     v = samples["variant"].to_numpy(dtype=object)
     k = samples["k_a"].to_numpy(float)
     c = samples["c"].to_numpy(float)
-    b = usable / samples["L_bg"].to_numpy(float)
+    b = wm.background_depth(1.0, samples["L_bg"].to_numpy(float), usable)   # [m per km or per h]
     rows = []
     for (machine, wheel), g in readings.groupby(["machine", "wheel"], sort=False):
         m = by_name[machine]
         ix = g.index.to_numpy()
         last = ix[np.argmax(g["hours"].to_numpy())]
-        a = k * c * MM3 / area
+        a = wm.slip_depth(k * c, 1.0, area)                                  # [m per J]
         x_mean = {x: float(np.mean(slip_exposure[x][ix])) for x in set(v)}
         x_last = {x: float(slip_exposure[x][last]) for x in set(v)}
         xm = np.array([x_mean[x] for x in v])

@@ -154,6 +154,10 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
     warnings: list[str] = []
     fusion_warnings: list[str] = []
     notes: list[str] = []
+    if not wm.WearLaw(w).linear_in_energy:
+        warnings.append(f"wear_law_not_energy: the study's wear law has exponent n = {w.exponent:g}, but the fleet "
+                        "fit takes tread loss as k_a x slip energy (n = 1): its k_a, lives and gain are those of "
+                        "energy wear, not of the study's law")
     k_band = tuple(k_band or w.spec("k_a")["plausible"])
     l_name = "L_bg_km" if mode == "distance" else "L_bg"
     l_band = tuple(l_band or w.spec(l_name)["plausible"])

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-MM3 = 1e-9  # [m^3] per mm^3
+from ..wear import MM3, background_depth, slip_depth
 
 #: Grid points per axis (k_a, L_bg) and for the parameter factor c.
 GRID = (121, 121, 15)
@@ -167,8 +167,8 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
         cs, logpc = np.ones(1), np.zeros(1)
     yt = _demean(exp.depth, exp.tyre, n_tyres)
     Yt = _demean(exp.background, exp.tyre, n_tyres)
-    a_axis = (ks[:, None, None] * cs[None, None, :]) * MM3 / area          # [m per J]
-    b_axis = (usable / ls)[None, :, None]                                   # [m per km or per h]
+    a_axis = slip_depth(ks[:, None, None] * cs[None, None, :], 1.0, area)   # [m per J]
+    b_axis = background_depth(1.0, ls, usable)[None, :, None]             # [m per km or per h]
     logpost, stats = {}, {}
     for v, x in exp.slip.items():
         Xt = _demean(x, exp.tyre, n_tyres)
