@@ -30,7 +30,7 @@ from .errors import ParameterError
 PAPER = "paper, simulation inputs (Results and discussion)"
 
 
-def _param(default, unit, source, *, lo=None, hi=None, lo_open=False, assumed=False, description="",
+def param_field(default, unit, source, *, lo=None, hi=None, lo_open=False, assumed=False, description="",
            plausible=None):
     """A dataclass field carrying unit, source, allowed range and plausible range in its metadata.
 
@@ -56,7 +56,7 @@ class ParamSet:
     """Base of the immutable, validated parameter sets (mixer, wear).
 
     A subclass is a frozen dataclass whose fields are made with
-    :func:`_param`; their metadata gives unit, source and allowed range.
+    :func:`param_field`; their metadata gives unit, source and allowed range.
     """
 
     #: Name of the TOML table the set is read from.
@@ -157,47 +157,47 @@ class MixerParams(ParamSet):
     ``assumed`` and its allowed range; :func:`describe` lists them.
     """
 
-    m: float = _param(4000.0, "kg", PAPER, lo=0.0, plausible=(3000.0, 4400.0),
+    m: float = param_field(4000.0, "kg", PAPER, lo=0.0, plausible=(3000.0, 4400.0),
                       description="mass of the mixture (the unbalanced mass); plausible band assumed: "
                                   "loads of 75-110 % of the paper's")
-    d: float = _param(1.0, "m", PAPER, lo=0.0, description="height of the mixer's centre of mass above the wheel axis")
-    m1: float = _param(26.0, "kg", PAPER, lo=0.0, lo_open=True, description="mass of wheel 1 with its suspension")
-    m2: float = _param(7500.0, "kg", PAPER, lo=0.0, lo_open=True, description="mass of the mixer (hopper)")
-    m3: float = _param(26.0, "kg", PAPER, lo=0.0, lo_open=True, description="mass of wheel 3 with its suspension")
-    I2: float = _param(720.0, "kg m^2", PAPER, lo=0.0, lo_open=True,
+    d: float = param_field(1.0, "m", PAPER, lo=0.0, description="height of the mixer's centre of mass above the wheel axis")
+    m1: float = param_field(26.0, "kg", PAPER, lo=0.0, lo_open=True, description="mass of wheel 1 with its suspension")
+    m2: float = param_field(7500.0, "kg", PAPER, lo=0.0, lo_open=True, description="mass of the mixer (hopper)")
+    m3: float = param_field(26.0, "kg", PAPER, lo=0.0, lo_open=True, description="mass of wheel 3 with its suspension")
+    I2: float = param_field(720.0, "kg m^2", PAPER, lo=0.0, lo_open=True,
                        description="moment of inertia of the rotor and mixture about the rotation axis")
-    omega: float = _param(3.14, "rad s^-1", PAPER, lo=0.0, hi=100.0, plausible=(2.5, 4.0),
+    omega: float = param_field(3.14, "rad s^-1", PAPER, lo=0.0, hi=100.0, plausible=(2.5, 4.0),
                           description="auger angular speed; plausible band assumed: 24-38 rpm, the range of "
                                       "vertical-auger mixer wagons")
-    C1: float = _param(6000.0, "N m^-1", PAPER, lo=0.0, lo_open=True,
+    C1: float = param_field(6000.0, "N m^-1", PAPER, lo=0.0, lo_open=True,
                        description="transverse stiffness of a tyre against the road")
-    C2: float = _param(248000.0, "N m^-1", PAPER, lo=0.0, lo_open=True,
+    C2: float = param_field(248000.0, "N m^-1", PAPER, lo=0.0, lo_open=True,
                        description="transverse stiffness of the suspension")
-    C_K: float = _param(271989.0, "N m rad^-1", PAPER + "; printed once as C3", lo=0.0, lo_open=True,
+    C_K: float = param_field(271989.0, "N m rad^-1", PAPER + "; printed once as C3", lo=0.0, lo_open=True,
                         description="torsional (bending) stiffness of the mixer, eq. (4)")
-    f: float = _param(0.5, "1", PAPER, lo=0.0, hi=2.0, plausible=(0.3, 0.7),
+    f: float = param_field(0.5, "1", PAPER, lo=0.0, hi=2.0, plausible=(0.3, 0.7),
                       description="tyre-road friction coefficient; plausible band assumed: wet or soiled "
                                   "yard to dry concrete")
-    g: float = _param(9.80665, "m s^-2", "standard gravity (3rd CGPM, 1901)", lo=0.0, lo_open=True,
+    g: float = param_field(9.80665, "m s^-2", "standard gravity (3rd CGPM, 1901)", lo=0.0, lo_open=True,
                       description="gravitational acceleration")
-    V: float = _param(1.4, "m s^-1", "assumed: 5 km/h, a typical feeding-alley speed (docs/model.md, section 13)",
+    V: float = param_field(1.4, "m s^-1", "assumed: 5 km/h, a typical feeding-alley speed (docs/model.md, section 13)",
                       lo=0.0, hi=15.0, assumed=True, description="forward speed (used by the rolling contact law)")
-    C_alpha: float = _param(
+    C_alpha: float = param_field(
         26000.0, "N rad^-1",
         "assumed: the cornering stiffness (Pacejka, Tire and Vehicle Dynamics, 3rd ed., ch. 1) for which "
         "C_alpha/V equals the paper's F_k [N s/m] at 5 km/h (docs/model.md, section 5); measured values "
         "for loaded agricultural tyres span about 20-200 kN/rad",
         lo=0.0, lo_open=True, assumed=True, description="lateral (cornering) stiffness of a tyre")
-    v_eps: float = _param(0.01, "m s^-1", "assumed: regularisation width of the Coulomb law, small against "
+    v_eps: float = param_field(0.01, "m s^-1", "assumed: regularisation width of the Coulomb law, small against "
                           "the 0.1-1 m/s wheel velocities of the model", lo=0.0, lo_open=True, assumed=True,
                           description="velocity scale of the regularised Coulomb law tanh(v / v_eps)")
-    v_ref: float = _param(1.0, "m s^-1", "paper eq. (5) writes sin(x'), the sine of a velocity in m/s; "
+    v_ref: float = param_field(1.0, "m s^-1", "paper eq. (5) writes sin(x'), the sine of a velocity in m/s; "
                           "read as sin(v / 1 m/s)", lo=0.0, lo_open=True,
                           description="velocity scale of the paper's sine friction law")
 
     # --- the tyre contact law (``contact = "tyre"``, feedmix.dynamics): a 385/65 R22.5 trailer tyre, the size
     # feedmix.wear assumes, at the paper's wheel load F_z = (m1 + m2/2) g = 37 kN
-    tyre_cornering_coefficient: float = _param(
+    tyre_cornering_coefficient: float = param_field(
         8.6, "rad^-1",
         "cornering stiffness over wheel load C_alpha / F_z: radial truck tyres about 0.15 of the load per degree "
         "(range 0.11-0.19), bias-ply 0.12 (0.08-0.18) (Gillespie, Fundamentals of Vehicle Dynamics, SAE 1992, "
@@ -205,7 +205,7 @@ class MixerParams(ParamSet):
         lo=0.0, lo_open=True, hi=60.0, plausible=(4.6, 10.9),
         description="cornering stiffness of one tyre per unit wheel load; plausible band: 0.08-0.19 per degree, "
                     "bias-ply implement tyre to radial truck tyre")
-    tyre_relaxation_length: float = _param(
+    tyre_relaxation_length: float = param_field(
         0.5, "m",
         "assumed: Pacejka's rule of thumb, at nominal load the relaxation length is of the order of the wheel "
         "radius (Pacejka, Tire and Vehicle Dynamics, 3rd ed. 2012, ch. 7); a loaded 385/65 R22.5 has about "
@@ -214,14 +214,14 @@ class MixerParams(ParamSet):
         lo=0.0, lo_open=True, hi=10.0, assumed=True, plausible=(0.3, 0.9),
         description="lateral relaxation length sigma of the rolling tyre (= cornering stiffness / lateral "
                     "stiffness); plausible band assumed: 0.6-1.8 wheel radii")
-    tyre_contact_half_length: float = _param(
+    tyre_contact_half_length: float = param_field(
         0.07, "m",
         "assumed: half of the contact length F_z / (p_i w) with F_z = 37 kN, inflation p_i = 900 kPa (ETRTO "
         "385/65 R22.5 160K) and tread width w = 0.30 m (feedmix.wear): 0.069 m",
         lo=0.0, lo_open=True, hi=1.0, assumed=True, plausible=(0.05, 0.12),
         description="half length a of the contact patch; sets the tread (brush) stiffness C_alpha / a that "
                     "governs the micro-slip below breakaway; must not exceed the relaxation length")
-    tyre_damping: float = _param(
+    tyre_damping: float = param_field(
         20000.0, "N s m^-1",
         "assumed: viscous equivalent c = eta k / omega of a tyre loss factor eta = 0.1 at the auger "
         "frequency (3.14 rad/s) with the lateral stiffness k = 0.64 MN/m; no lateral damping measured for "

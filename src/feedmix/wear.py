@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import ParamSet, _param
+from .params import ParamSet, param_field
 
 MM3 = 1e-9  # [m^3] per mm^3
 HOUR = 3600.0  # [s]
@@ -47,20 +47,20 @@ class WearParams(ParamSet):
 
     table = "wear"
 
-    k_a: float = _param(
+    k_a: float = param_field(
         1e-4, "mm^3 J^-1",
         "assumed: log-midpoint of a road-wear band 1e-5 to 1e-3 mm^3/J, set two to four decades below the "
         "ISO 4649 abradability of order 0.4 mm^3/J, a severe-abrasion upper bound far above road wear "
         "(Schallamach, Wear 1 (1958) 384; docs/model.md, section 13); calibrate it on measured tread "
         "depths (feedmix calibrate)",
         lo=0.0, assumed=True, plausible=(1e-5, 1e-3), description="abradability of the tread (wear per slip energy)")
-    L_bg: float = _param(
+    L_bg: float = param_field(
         3000.0, "h",
         "agricultural tractor tyres last about 2000-3500 operating hours in service (a practitioners' band, "
         "no standard gives it; docs/model.md, section 13); middle of the band",
         lo=0.0, lo_open=True, plausible=(2000.0, 3500.0),
         description="tyre life in operating hours without auger excitation (background wear)")
-    L_bg_km: float = _param(
+    L_bg_km: float = param_field(
         13500.0, "km",
         "assumed: the per-hour background life L_bg = 3000 h expressed per distance at the default working "
         "day's 4.5 km per operating hour (no standard or measurement gives a trailer tyre's life on a feed "
@@ -68,23 +68,23 @@ class WearParams(ParamSet):
         "ends differ eightfold (docs/fleet.md)",
         lo=0.0, lo_open=True, assumed=True, plausible=(5000.0, 40000.0),
         description="tyre life in km driven without auger excitation (background wear per distance)")
-    tread_depth: float = _param(
+    tread_depth: float = param_field(
         0.016, "m", "assumed: new tread depth of a 385/65 R22.5 trailer tyre, common on mixer wagons (14-18 mm)",
         lo=0.0, lo_open=True, assumed=True, plausible=(0.012, 0.020), description="new tread (lug) depth")
-    replacement_wear: float = _param(
+    replacement_wear: float = param_field(
         0.75, "1", "practice: tyres are replaced at about 75 % lug wear, above the 1.6 mm legal minimum of "
         "Directive 89/459/EEC (docs/model.md, section 13)", lo=0.0, hi=1.0, lo_open=True,
         plausible=(0.6, 0.85), description="fraction of the tread depth worn at replacement")
-    tread_width: float = _param(
+    tread_width: float = param_field(
         0.30, "m", "assumed: tread band of a 385/65 R22.5 tyre (385 mm section width)", lo=0.0, lo_open=True,
         assumed=True, plausible=(0.25, 0.40), description="width of the worn tread band")
-    rolling_circumference: float = _param(
+    rolling_circumference: float = param_field(
         3.30, "m", "assumed: 0.98 pi x 1.072 m, the ETRTO overall diameter of a 385/65 R22.5 tyre",
         lo=0.0, lo_open=True, assumed=True, plausible=(2.8, 3.8), description="rolling circumference of the tyre")
-    exponent: float = _param(
+    exponent: float = param_field(
         1.0, "1", "energy (Archard-type) wear: n = 1; other values only for the sensitivity study (assumed band)",
         lo=0.1, hi=3.0, plausible=(0.8, 1.5), description="wear-law exponent n, rate proportional to P^n")
-    p_ref: float = _param(
+    p_ref: float = param_field(
         0.0, "W", "0 = from the data: the baseline design's mean slip power per tyre on the studied day, so that "
         "k_a keeps its meaning at the baseline's power and the gain does not hang on a normalisation (no effect "
         "when n = 1); a power > 0 fixes it", lo=0.0,

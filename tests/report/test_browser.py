@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
-from feedmix.report import build_report
+from feedmix.pipeline.runner import build_report
 
 from .browser import CHROMIUM, inspect_page, needs_chromium
 

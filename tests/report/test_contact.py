@@ -7,8 +7,8 @@ import json
 import pandas as pd
 import pytest
 
-from feedmix.report import build_report
-from feedmix.report.build import _Figures, num, pct, read_run
+from feedmix.pipeline.runner import build_report, read_run
+from feedmix.report.build import _Figures, num, pct
 from feedmix.report.contact import READS, contact_section
 from feedmix.report.document import Figure, Para, Table
 from feedmix.pipeline.stages import REPORT_READS

@@ -11,7 +11,7 @@ from html.parser import HTMLParser
 
 import pytest
 
-from feedmix.report import build_report
+from feedmix.pipeline.runner import build_report
 from feedmix.report.document import Bullets, Document, Figure, Headline, Para, Pre, Section, Table
 from feedmix.report.html import render as render_html
 from feedmix.report.markdown import render as render_md

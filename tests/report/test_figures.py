@@ -15,6 +15,7 @@ import pytest
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
+from feedmix.pipeline.runner import read_run
 from feedmix.report import build, figures, style
 
 
@@ -31,7 +32,7 @@ def report_figures(run_folder, monkeypatch_module):
         return original(fig)
 
     monkeypatch_module.setattr(build, "_png", capture)
-    build.assemble(build.read_run(run_folder))
+    build.assemble(read_run(run_folder))
     return seen
 
 

@@ -13,7 +13,7 @@ from html.parser import HTMLParser
 
 import pytest
 
-from feedmix.report import build_report
+from feedmix.pipeline.runner import build_report
 from feedmix.report import html as html_render
 from feedmix.report.build import _calibration_blocks
 

@@ -12,7 +12,8 @@ import pytest
 from click.testing import CliRunner
 
 from feedmix.cli import main
-from feedmix.report import ReportInputError, build_report, figures
+from feedmix.pipeline.runner import build_report
+from feedmix.report import ReportInputError, figures
 from feedmix.report.build import pct
 
 SECTION_ORDER = ["headline", "assumptions", "reproduction", "timeseries", "wear", "gain", "contact", "field",

@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from .. import wear as wm
-from .wearfit import _stats
+from .wearfit import interval_stats
 
 
 @dataclass
@@ -110,11 +110,11 @@ def machine_answers(machines: list[MachineInputs], samples: pd.DataFrame, baseli
         own = usable / wear_rates(m, m.design, samples, area, usable, mode).max(axis=1)
         rb = wear_rates(m, baseline, samples, area, usable, mode).max(axis=1)
         ri = wear_rates(m, improved, samples, area, usable, mode).max(axis=1)
-        g, lo = _stats(rb / ri - 1.0), _stats(own)
+        g, lo = interval_stats(rb / ri - 1.0), interval_stats(own)
         rows.append({"machine": m.machine, "design": m.design, "life_hours": lo["median"],
                      "life_hours_p05": lo["p05"], "life_hours_p95": lo["p95"],
-                     "life_baseline_hours": _stats(usable / rb)["median"],
-                     "life_improved_hours": _stats(usable / ri)["median"],
+                     "life_baseline_hours": interval_stats(usable / rb)["median"],
+                     "life_improved_hours": interval_stats(usable / ri)["median"],
                      "gain": g["median"], "gain_p05": g["p05"], "gain_p95": g["p95"],
                      "hours_per_day": m.hours_per_day, "auger_share": m.auger_share,
                      "km_per_hour": m.km_per_hour})
@@ -150,7 +150,7 @@ def tyre_answers(machines: list[MachineInputs], readings: pd.DataFrame, samples:
         rate = wear_rates(m, m.design, samples, area, usable, mode)[:, 0 if wheel == 1 else 1]
         remaining = np.maximum(d_last - replacement_depth, 0.0) / rate
         days = remaining / m.hours_per_day
-        rh, rd, dl = _stats(remaining), _stats(days), _stats(d_last * 1e3)
+        rh, rd, dl = interval_stats(remaining), interval_stats(days), interval_stats(d_last * 1e3)
         last_date = g.loc[last, "date"]
         rows.append({"machine": machine, "tyre": g["tyre"].iloc[0], "wheel": int(wheel), "readings": len(g),
                      "last_reading": str(last_date), "last_hours": float(g.loc[last, "hours"]),
@@ -181,4 +181,4 @@ def gain_map(machines: list[MachineInputs], baseline: str, improved: str, k_axis
 
 def summarize_gain(g) -> dict:
     """Median and 5-95 % interval of gain samples [-]."""
-    return _stats(g)
+    return interval_stats(g)

@@ -229,9 +229,9 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
     summary = {"readings": n, "tyres": n_tyres, "separated": bool(separated), "exposure_corr": float(corr),
                "variant_weights": weights, "preferred_variant": best, "residual_std_m": resid_std,
                "degenerate_line": line,
-               "k_a": _stats(samples["k_a"]) if separated else None,
-               "L_bg": _stats(samples["L_bg"]) if separated else None,
-               "k_a_posterior": _stats(samples["k_a"]), "L_bg_posterior": _stats(samples["L_bg"]),
+               "k_a": interval_stats(samples["k_a"]) if separated else None,
+               "L_bg": interval_stats(samples["L_bg"]) if separated else None,
+               "k_a_posterior": interval_stats(samples["k_a"]), "L_bg_posterior": interval_stats(samples["L_bg"]),
                "k_a_band": list(k_band), "L_bg_band": list(l_band), "c_std": c_std}
     return WearFit(samples, summary, {"k_a": ks, "L_bg": ls, "density": joint}, warnings)
 
@@ -248,7 +248,7 @@ def _rss_min(st) -> float:
     return float(max(syy + ab @ m @ ab - 2 * ab @ rhs, 0.0))
 
 
-def _stats(x) -> dict:
+def interval_stats(x) -> dict:
     """Median and 5-95 % interval of the finite values of ``x`` (NaN when there are none)."""
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]

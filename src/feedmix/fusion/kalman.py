@@ -973,8 +973,8 @@ def _transform_bank(Ti, T, F, Q):
     Fo = np.empty_like(F)
     Qo = np.empty_like(Q)
     for b in range(F.shape[0]):
-        Fo[b] = _mm(_mm(Ti, F[b]), T)
-        q = _mm(_mm(Ti, Q[b]), Ti.T)
+        Fo[b] = loop_matmul(loop_matmul(Ti, F[b]), T)
+        q = loop_matmul(loop_matmul(Ti, Q[b]), Ti.T)
         Qo[b] = 0.5 * (q + q.T)
     return Fo, Qo
 
@@ -1146,7 +1146,7 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
 
 
 @numba.njit(cache=True)
-def _mm(A, B):
+def loop_matmul(A, B):
     """A @ B by loops (BLAS threads are far slower than this for matrices of a few dozen rows)."""
     n, k = A.shape
     m = B.shape[1]
@@ -1189,11 +1189,11 @@ def _dare(F, Q, H, R):
     X = Q.copy()
     eye = np.eye(n)
     for _ in range(100):
-        W = np.linalg.inv(eye + _mm(G, X))          # (I + G X)^-1
-        AW = _mm(A, W)
-        A_new = _mm(AW, A)                          # A (I + G X)^-1 A
-        G_new = G + _mm(_mm(AW, G), A.T)            # G + A (I + G X)^-1 G A'
-        X_new = X + _mm(_mm(A.T, X), _mm(W, A))     # X + A' X (I + G X)^-1 A
+        W = np.linalg.inv(eye + loop_matmul(G, X))          # (I + G X)^-1
+        AW = loop_matmul(A, W)
+        A_new = loop_matmul(AW, A)                          # A (I + G X)^-1 A
+        G_new = G + loop_matmul(loop_matmul(AW, G), A.T)            # G + A (I + G X)^-1 G A'
+        X_new = X + loop_matmul(loop_matmul(A.T, X), loop_matmul(W, A))     # X + A' X (I + G X)^-1 A
         done = _rel_change(X_new, X) < 1e-15
         A, G, X = A_new, 0.5 * (G_new + G_new.T), 0.5 * (X_new + X_new.T)
         if done:
@@ -1207,8 +1207,8 @@ def _stein(G, C):
     X = C.copy()
     M = G.copy()
     for _ in range(100):
-        X_new = X + _mm(_mm(M, X), M.T)
-        M = _mm(M, M)
+        X_new = X + loop_matmul(loop_matmul(M, X), M.T)
+        M = loop_matmul(M, M)
         done = _rel_change(X_new, X) < 1e-15
         X = 0.5 * (X_new + X_new.T)
         if done:
@@ -1238,7 +1238,7 @@ def _steady_state(F, Q, H, R):
             for j in range(n):
                 P[i, j] -= pht[i] * pht[j] / s
     G = _scaled_gain(P, F, Pp)
-    Ps = _stein(G, P - _mm(_mm(G, Pp), G.T))
+    Ps = _stein(G, P - loop_matmul(loop_matmul(G, Pp), G.T))
     return P, Pp, K, S, G, Ps
 
 

@@ -46,7 +46,7 @@ import numpy as np
 
 from .. import dynamics as dyn
 from ..errors import ParameterError
-from .kalman import _mm  # one loop matrix product for the compiled kernels
+from .kalman import loop_matmul  # one loop matrix product for the compiled kernels
 
 #: Filter state names and units, in order.
 STATE_NAMES = ("x1", "x2", "x3", "phi", "v1", "v2", "v3", "dphi", "f_c", "f_s", "b")
@@ -285,14 +285,14 @@ def _expm(A, b):
         s = int(np.ceil(np.log2(norm / 5.371920351148152)))
     X = A / (2.0 ** s)
     eye = np.eye(n)
-    X2 = _mm(X, X)
-    X4 = _mm(X2, X2)
-    X6 = _mm(X2, X4)
-    U = _mm(X, _mm(X6, b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
-    V = _mm(X6, b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * eye
+    X2 = loop_matmul(X, X)
+    X4 = loop_matmul(X2, X2)
+    X6 = loop_matmul(X2, X4)
+    U = loop_matmul(X, loop_matmul(X6, b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
+    V = loop_matmul(X6, b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * eye
     E = np.linalg.solve(V - U, V + U)
     for _ in range(s):
-        E = _mm(E, E)
+        E = loop_matmul(E, E)
     return E
 
 

@@ -302,7 +302,7 @@ def rebuild_report(root, progress=None) -> list[Path]:
     the store, so only feedmix's own figures are replaced or removed.  The report's record
     in the lock file, when there is one, is brought up to date.
     """
-    from ..report import ReportInputError, build_report
+    from ..report import ReportInputError
     from .catalog import outputs_of
 
     root = Path(root)
@@ -378,7 +378,73 @@ def run_files(root: Path) -> dict:
             return None
 
     return {"lock": _json(lock), "config_text": cfg.read_text(encoding="utf-8", errors="replace")
-            if cfg.is_file() else None, "run_info": _json(info), "name": root.resolve().name}
+            if cfg.is_file() else None, "run_info": _json(info), "name": root.resolve().name,
+            "stage_order": list(STAGE_NAMES)}
+
+
+def report_inputs(root) -> tuple[dict, dict]:
+    """The report stage's inputs of a finished run folder (through the catalog) and its bookkeeping files.
+
+    Raises :class:`feedmix.report.ReportInputError` naming what is missing when the folder is not a run.
+    """
+    from ..report import ReportInputError
+    from .stages import OPTIONAL_READS, get_stage
+
+    root = Path(root)
+    if not root.is_dir():
+        raise ReportInputError(f"{root}: no such run folder; run `feedmix pipeline run --out {root}` first")
+    reads = get_stage("report").reads
+    missing = [CATALOG[n].path for n in reads if n not in OPTIONAL_READS and not CATALOG[n].exists(root)]
+    if missing:
+        raise ReportInputError(f"{root}: not a finished feedmix run (missing {', '.join(missing)}); "
+                               f"run `feedmix pipeline run --out {root}` first")
+    try:
+        inputs = load_inputs(reads, root)
+    except CatalogError as exc:
+        raise ReportInputError(str(exc)) from None
+    return inputs, run_files(root)
+
+
+def read_run(root):
+    """A finished run folder as the report's :class:`feedmix.report.build.Run` (:func:`report_inputs`)."""
+    from ..report.build import Run
+
+    return Run.from_inputs(*report_inputs(root))
+
+
+def build_report(results, out, progress=None) -> list[Path]:
+    """Build the report of a finished run folder into ``out`` (``feedmix report`` writes through the store).
+
+    Parameters
+    ----------
+    results : str or Path
+        The run folder (read only).
+    out : str or Path
+        Folder to write ``report.html``, ``report.md`` and ``figures/*.png`` into (created;
+        may be ``results``). Every file is written atomically; PNGs in ``out/figures``
+        that this report does not contain are removed.
+    progress : callable, optional
+        Called with (figures done, figures total) as figures are rendered.
+
+    Returns
+    -------
+    list of Path
+        The files written: the figures, then ``report.md`` and ``report.html``.
+
+    Raises
+    ------
+    feedmix.report.ReportInputError
+        When ``results`` is not a finished run (a required input is missing or unreadable).
+    """
+    from ..report import render_report
+
+    files = render_report(*report_inputs(results), progress=progress)
+    out = Path(out)
+    CATALOG["report"].save(out, files, {})
+    for stale in (out / "figures").glob("*.png"):
+        if f"figures/{stale.name}" not in files:
+            stale.unlink()
+    return [out / rel for rel in files]
 
 
 def load_inputs(names, root: Path) -> dict:

@@ -76,6 +76,8 @@ class Run:
     fleet_tyres: pd.DataFrame | None = None
     fleet_posterior: pd.DataFrame | None = None
     fleet_gain_map: pd.DataFrame | None = None
+    #: The pipeline's stage names in order (the provenance table's order; given by the runner).
+    stage_order: tuple = ()
 
     @classmethod
     def from_inputs(cls, inputs: dict, run_files: dict) -> "Run":
@@ -98,33 +100,8 @@ class Run:
                    run_info=run_files.get("run_info"), fleet_summary=inputs.get("fleet_summary"),
                    fleet_machines=inputs.get("fleet_machines"), fleet_tyres=inputs.get("fleet_tyres"),
                    fleet_posterior=inputs.get("fleet_posterior"), fleet_gain_map=inputs.get("fleet_gain_map"),
-                   contact={n: inputs.get(n) for n in contact_reads})
-
-
-def read_run(results: str | Path) -> Run:
-    """Read a finished run folder through the catalog.
-
-    Raises :class:`ReportInputError` naming what is missing when the folder is not a run.
-    """
-    from ..pipeline.catalog import CATALOG, CatalogError
-    from ..pipeline.runner import run_files
-    from ..pipeline.stages import OPTIONAL_READS, get_stage
-
-    root = Path(results)
-    if not root.is_dir():
-        raise ReportInputError(f"{root}: no such run folder; run `feedmix pipeline run --out {root}` first")
-    reads = get_stage("report").reads
-    optional = set(OPTIONAL_READS)
-    missing = [CATALOG[n].path for n in reads if n not in optional and not CATALOG[n].exists(root)]
-    if missing:
-        raise ReportInputError(f"{root}: not a finished feedmix run (missing {', '.join(missing)}); "
-                               f"run `feedmix pipeline run --out {root}` first")
-    try:
-        inputs = {n: (None if n in optional and not CATALOG[n].exists(root) else CATALOG[n].load(root))
-                  for n in reads}
-    except CatalogError as exc:
-        raise ReportInputError(str(exc)) from None
-    return Run.from_inputs(inputs, run_files(root))
+                   contact={n: inputs.get(n) for n in contact_reads},
+                   stage_order=tuple(run_files.get("stage_order") or ()))
 
 
 # ------------------------------------------------------------------------------------------- formatting
@@ -625,9 +602,7 @@ def provenance_section(run: Run) -> Section:
     blocks = [Table(["package", "version when the report was built"], vers, "Versions", small=True)]
     stages = (run.lock or {}).get("stages", {}) if run.lock else {}
     if stages:
-        from ..pipeline.stages import STAGE_NAMES
-
-        order = {n: i for i, n in enumerate(STAGE_NAMES)}
+        order = {n: i for i, n in enumerate(run.stage_order)}
         rows, inputs = [], []
         total = 0.0
         for name in sorted(stages, key=lambda n: (order.get(n, len(order)), n)):
@@ -707,39 +682,3 @@ def _files(doc: Document) -> dict:
     files["report.md"] = md_render.render(doc).encode("utf-8")
     files["report.html"] = html_render.render(doc).encode("utf-8")
     return files
-
-
-def build_report(results: str | Path, out: str | Path, progress=None) -> list[Path]:
-    """Build the report of a finished run folder (``feedmix report``).
-
-    Parameters
-    ----------
-    results : str or Path
-        The run folder (read only).
-    out : str or Path
-        Folder to write ``report.html``, ``report.md`` and ``figures/*.png`` into (created;
-        may be ``results``). Every file is written atomically; PNGs in ``out/figures``
-        that this report does not contain are removed.
-    progress : callable, optional
-        Called with (figures done, figures total) as figures are rendered.
-
-    Returns
-    -------
-    list of Path
-        The files written: the figures, then ``report.md`` and ``report.html``.
-
-    Raises
-    ------
-    ReportInputError
-        When ``results`` is not a finished run (a required input is missing or unreadable).
-    """
-    from ..pipeline.catalog import CATALOG
-
-    run = read_run(results)
-    files = _files(assemble(run, progress))
-    out = Path(out)
-    CATALOG["report"].save(out, files, {})
-    for stale in (out / "figures").glob("*.png"):
-        if f"figures/{stale.name}" not in files:
-            stale.unlink()
-    return [out / rel for rel in files]
