@@ -115,7 +115,7 @@ def test_contact_comparison_is_the_comparison_under_each_law():
 
     def mapper(fn, items):
         items = list(items)
-        calls.append([(s.contact, name) for s, name in items])
+        calls.append([(t.study.contact, t.design) for t in items])
         out = [fn(it) for it in items]
         out[-1].meta["warnings"] = ["a phase without a steady state"]  # what a day's fall-back says
         return out
@@ -155,7 +155,7 @@ def test_contact_comparison_reuses_the_study_laws_days():
     asked = []
     cc = st.contact_comparison(("sine",), mapper=lambda fn, items: (asked.extend(items), map(fn, items))[1],
                                days=days)
-    assert [(s.contact, name) for s, name in asked] == [("sine", "baseline"), ("sine", "two-way")]
+    assert [(t.study.contact, t.design) for t in asked] == [("sine", "baseline"), ("sine", "two-way")]
     assert cc.table.set_index("contact").loc["tyre", "gain"] == st.compare(days).gain
 
 

@@ -589,7 +589,7 @@ class Study:
         rows = samples.to_dict("records")
         jobs = jobs or os.cpu_count() or 1
         size = max(1, math.ceil(n / (jobs * 8)))
-        chunks = [(self, rows[i:i + size]) for i in range(0, n, size)]
+        chunks = [SampleChunk(self, rows[i:i + size]) for i in range(0, n, size)]
         results, done = [], 0
         with contextlib.ExitStack() as stack:
             if mapper is None:
@@ -642,7 +642,7 @@ class Study:
         names = (self.baseline, self.improved)
         known = {(self.contact, n): days[n] for n in names} if days is not None else {}
         keys = [(law, n) for law in laws for n in names if (law, n) not in known]
-        days = {**known, **dict(zip(keys, (mapper or map)(_day_task, [(studies[law], n) for law, n in keys])))}
+        days = {**known, **dict(zip(keys, (mapper or map)(_day_task, [DayTask(studies[law], n) for law, n in keys])))}
         standing = {ph.name for ph in self.cycle.phases if ph.V == 0.0}
         rows = []
         for law in laws:
@@ -898,14 +898,28 @@ def _gain_map_row(task: GainMapTask) -> list[dict]:
     return rows
 
 
-def _day_task(args):
-    study, design = args
-    return study.day(design)
+@dataclass(frozen=True)
+class DayTask:
+    """One design's day under one study (a worker's task of :meth:`Study.contact_comparison`)."""
+
+    study: Study
+    design: str
 
 
-def _evaluate_chunk(args):
-    study, rows = args
-    return [study.evaluate(r) for r in rows]
+@dataclass(frozen=True)
+class SampleChunk:
+    """Monte Carlo samples for a worker: the study and the sampled parameters, one dict per sample."""
+
+    study: Study
+    rows: list
+
+
+def _day_task(task: DayTask):
+    return task.study.day(task.design)
+
+
+def _evaluate_chunk(task: SampleChunk):
+    return [task.study.evaluate(r) for r in task.rows]
 
 
 def summarize(samples: pd.DataFrame, claim=PAPER_CLAIM) -> dict:

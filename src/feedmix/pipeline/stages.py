@@ -296,13 +296,46 @@ def all_logs(cfg, logs) -> list[Path]:
     return [cfg.resolve(p) for p in cfg.sensors["logs"]] + [Path(p) for p in logs]
 
 
-def _ingest_task(args):
-    """One log: read and normalise it, save its partition through the catalog (runs on a worker)."""
-    from ..sensors import UNITS, ingest_file
+@dataclass(frozen=True)
+class ReadOptions:
+    """How the field logs are read ([sensors]): format, column mapping, axes, rate [Hz], phone platform."""
 
-    path, staging, fmt, mapping, axes, rate, platform, prov = args
+    fmt: str
+    mapping: Path | None
+    axes: list
+    rate: float | None
+    platform: str | None
+
+    @classmethod
+    def of(cls, cfg) -> "ReadOptions":
+        s = cfg.sensors
+        return cls(s["format"], cfg.resolve(s["mapping"]) if s["mapping"] else None, [s["axis"]] if s["axis"] else [],
+                   s["rate"], s["platform"])
+
+    def ingest(self, path: Path):
+        """:func:`feedmix.sensors.ingest_file` of ``path`` with these options: (log, report)."""
+        from ..sensors import ingest_file
+
+        return ingest_file(path, self.fmt, self.mapping, self.axes, self.rate, platform=self.platform)
+
+
+@dataclass(frozen=True)
+class IngestTask:
+    """One log for a worker of the ingest stage."""
+
+    path: Path
+    staging: Path
+    read: ReadOptions
+    provenance: dict
+
+
+def _ingest_task(task: IngestTask):
+    """One log: read and normalise it, save its partition through the catalog (runs on a worker)."""
+    from ..sensors import UNITS
+
+    path, staging, prov = task.path, task.staging, task.provenance
     try:
-        log, report = ingest_file(path, fmt, mapping, axes, rate, platform=platform)
+        log, report = task.read.ingest(path)
     except FeedmixError as exc:
         return path, exc, None
     report["output"] = str(CATALOG["logs"].partition_dir(Path("."), path.stem) / "part-0.parquet")
@@ -313,9 +346,7 @@ def _ingest_task(args):
 
 def ingest_node(cfg, inputs, ctx: Context) -> dict:
     """Read every field log into the normalised schema, one task per log; one bad log fails the stage."""
-    s = cfg.sensors
-    mapping = cfg.resolve(s["mapping"]) if s["mapping"] else None
-    axes = [s["axis"]] if s["axis"] else []
+    read = ReadOptions.of(cfg)
     paths = all_logs(cfg, ctx.logs)
     seen = {}
     for p in paths:
@@ -323,7 +354,7 @@ def ingest_node(cfg, inputs, ctx: Context) -> dict:
             raise InputFileError(p, f"its name {p.stem!r} is taken by {seen[p.stem]}; log file names must differ")
         seen[p.stem] = p
     prov = ctx.provenance("ingest")
-    tasks = [(p, ctx.staging, s["format"], mapping, axes, s["rate"], s["platform"], prov) for p in paths]
+    tasks = [IngestTask(p, ctx.staging, read, prov) for p in paths]
     reports = {}
     for done, (path, error, report) in enumerate(ctx.executor.map(_ingest_task, tasks), start=1):
         if error is not None:
@@ -334,14 +365,28 @@ def ingest_node(cfg, inputs, ctx: Context) -> dict:
     return {"logs": Written(reports), "ingest_reports": reports}
 
 
-def _fuse_task(args):
+@dataclass(frozen=True)
+class FuseTask:
+    """One ingested log for a worker of the fuse stage: where it is, the model, the fusion settings."""
+
+    source: Path
+    params: object
+    design: object
+    settings: object
+    calibrate: bool
+    staging: Path
+    stem: str
+    provenance: dict
+
+
+def _fuse_task(task: FuseTask):
     """One log: fuse with the model, save its partition through the catalog; return the summary."""
     from ..fusion import compare_with_model, fuse
 
-    src, params, design, settings, calibrate, staging, stem, prov = args
+    src, params, design, settings, prov = task.source, task.params, task.design, task.settings, task.provenance
     log = pd.read_parquet(src)
     try:
-        res = fuse(log, params, design, settings, calibrate=calibrate)
+        res = fuse(log, params, design, settings, calibrate=task.calibrate)
     except InputFileError:
         raise
     except FeedmixError as exc:  # the fusion's complaint, with the field log it is about
@@ -350,7 +395,7 @@ def _fuse_task(args):
         raise InputFileError((read_metadata(src).get("source_files") or [src])[0], str(exc)) from None
     # measured against simulated spectra and slip energy over the same stretch, for the report
     res.summary["model_comparison"] = compare_with_model(log, res, params, design, settings)
-    CATALOG["fusion"].save_partition(staging, stem, res.to_pandas(), prov)
+    CATALOG["fusion"].save_partition(task.staging, task.stem, res.to_pandas(), prov)
     return {**res.summary, "provenance": {"stage": "fusion", **prov}}
 
 
@@ -365,11 +410,11 @@ def fuse_node(cfg, inputs, ctx: Context) -> dict:
         stem = key[0]
         src = logs.path(key)
         prov = {**ctx.provenance("fuse", [src]), "log": stem, "design": design.name}
-        tasks.append((src, cfg.params, design, cfg.fusion_settings, bool(cfg.fusion["calibrate"]), ctx.staging,
-                      stem, prov))
+        tasks.append(FuseTask(src, cfg.params, design, cfg.fusion_settings, bool(cfg.fusion["calibrate"]), ctx.staging,
+                              stem, prov))
     summaries = {}
     for done, (task, summary) in enumerate(zip(tasks, ctx.executor.map(_fuse_task, tasks)), start=1):
-        stem = task[6]
+        stem = task.stem
         summaries[stem] = summary
         e, sd = summary["slip_energy_J"], summary["slip_energy_std_J"]
         ctx.log(f"fuse: {stem}: slip energy wheel 1 {e['wheel_1'] / 1e3:.1f} ± {sd['wheel_1'] / 1e3:.1f} kJ, "
@@ -402,17 +447,29 @@ def fleet_log_files(cfg, machines=None) -> dict:
     return machine_logs(cfg.resolve(cfg.fleet["logs"]), machines)
 
 
-def _fleet_machine_task(args):
+@dataclass(frozen=True)
+class FleetMachineTask:
+    """One fleet machine for a worker: its design, sensor height [m], log files, the model and the reading."""
+
+    machine: str
+    design: object
+    height: float | None
+    paths: list
+    params: object
+    settings: object
+    read: ReadOptions
+
+
+def _fleet_machine_task(task: FleetMachineTask):
     """One machine: ingest and fuse each of its logs; return ``{log name: fusion summary}`` (runs on a worker)."""
     from ..fusion import fuse
-    from ..sensors import ingest_file
 
-    machine, design, height, paths, params, settings, fmt, mapping, axes, rate, platform = args
+    machine = task.machine
     out = {}
-    for path in paths:
+    for path in task.paths:
         try:
-            log, _report = ingest_file(path, fmt, mapping, axes, rate, platform=platform)
-            res = fuse(log, params, design, settings.replace(sensor_height=height))
+            log, _report = task.read.ingest(path)
+            res = fuse(log, task.params, task.design, task.settings.replace(sensor_height=task.height))
         except InputFileError as exc:
             return machine, exc, None
         except FeedmixError as exc:
@@ -431,17 +488,15 @@ def fleet_fuse_node(cfg, inputs, ctx: Context) -> dict:
 
     machines = read_machines(cfg.resolve(cfg.fleet["machines"]), cfg.designs)
     files = fleet_log_files(cfg, machines)
-    s = cfg.sensors
-    mapping = cfg.resolve(s["mapping"]) if s["mapping"] else None
-    axes = [s["axis"]] if s["axis"] else []
+    read = ReadOptions.of(cfg)
     tasks = []
     for _, m in machines.iterrows():
         if not files.get(m["machine"]):
             continue
         h = m["sensor_height_m"]
         height = float(h) if math.isfinite(h) else cfg.fusion_settings.sensor_height
-        tasks.append((m["machine"], get_design(m["design"], cfg.designs), height, files[m["machine"]], cfg.params,
-                      cfg.fusion_settings, s["format"], mapping, axes, s["rate"], s["platform"]))
+        tasks.append(FleetMachineTask(m["machine"], get_design(m["design"], cfg.designs), height, files[m["machine"]],
+                                      cfg.params, cfg.fusion_settings, read))
     fused = {}
     for done, (machine, error, out) in enumerate(ctx.executor.map(_fleet_machine_task, tasks), start=1):
         if error is not None:
