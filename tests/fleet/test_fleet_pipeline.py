@@ -48,6 +48,13 @@ def test_fleet_example_runs_end_to_end(project, tmp_path):
     html = (out / "report.html").read_text()
     assert "Gain G, + tread readings" in html and "Field evidence: the fleet" in html
     assert "Synthetic fleet twin, not measured data" in html
+    # every key the fleet stages wrote is declared (feedmix.outputs), and read back through the catalog's check
+    from feedmix.outputs import check
+    from feedmix.pipeline.catalog import CATALOG
+
+    assert check("fleet_summary", s) == []
+    fused = CATALOG["fleet_fusion"].load(out)
+    assert [p for logs in fused.values() for doc in logs.values() for p in check("fusion", doc)] == []
     # warm: nothing re-runs
     code, text = cli("pipeline", "run", "--config", project / "pipelines" / "fleet-example.toml", "--out", out,
                      "--jobs", "1", *SMALL)

@@ -175,3 +175,16 @@ def test_figures_do_not_modify_inputs(run_folder):
 def test_unit_text():
     assert figures.unit_text("mm^3 J^-1") == "mm³ J⁻¹"
     assert figures.unit_text("1") == "-"
+
+
+def test_every_summary_the_pipeline_writes_is_declared(run_folder):
+    """The summaries are an interface: each key written is in feedmix.outputs (docs/outputs.md), none missing."""
+    from feedmix.outputs import check
+    from feedmix.pipeline.catalog import CATALOG
+
+    problems = [p for name in ("wear_summary", "gain_summary", "contact_summary", "simulate_summary")
+                for p in check(name, CATALOG[name].load(run_folder))]
+    fused = CATALOG["fusion_summaries"].load(run_folder)
+    assert fused, "the run fused its field log"
+    problems += [p for doc in fused.values() for p in check("fusion", doc)]
+    assert problems == []

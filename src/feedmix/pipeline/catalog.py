@@ -86,6 +86,10 @@ class Dataset:
     members: tuple = field(default=())
     #: Parquet dictionary encoding (off for long float logs: it costs time and saves nothing there).
     dictionary: bool = True
+    #: The declaration of a JSON entry's keys (:data:`feedmix.outputs.DOCUMENTS`), checked when it is read;
+    #: ``schema_depth`` levels of mappings hold the documents (fleet/fusion.json: machine, then log).
+    schema: str = ""
+    schema_depth: int = 0
 
     # -------------------------------------------------------------------------------- locations
     def location(self, root: Path) -> Path:
@@ -157,13 +161,33 @@ class Dataset:
         if self.kind == "partitioned":
             return Partitions(self.partitions(root))
         if self.kind == "json":
-            return _read_json(loc)
+            return self._checked(loc, _read_json(loc), self.schema_depth)
         if self.kind == "keyed_json":
             if not loc.is_dir():
                 return {}
-            return {p.name[:-len(self.suffix)]: _read_json(p) for p in sorted(loc.glob(f"*{self.suffix}"))
-                    if p.is_file()}
+            return {p.name[:-len(self.suffix)]: self._checked(p, _read_json(p), self.schema_depth)
+                    for p in sorted(loc.glob(f"*{self.suffix}")) if p.is_file()}
         raise CatalogError(f"{self.name}: files are not read back")
+
+    def _checked(self, path: Path, doc, depth: int):
+        """``doc`` when it has every key its declaration always writes; else one line naming the file and key."""
+        if not self.schema:
+            return doc
+        from ..outputs import check
+
+        if not isinstance(doc, dict):
+            raise CatalogError(f"{path}: not a JSON object; expected feedmix's {self.name}")
+        for inner in (doc.values() if depth else [doc]):
+            if depth:
+                self._checked(path, inner, depth - 1)
+                continue
+            missing = [p for p in check(self.schema, inner) if ": missing key " in p]
+            if missing:
+                raise CatalogError(f"{path}: {missing[0].split(': ', 1)[1]}"
+                                   + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else "")
+                                   + "; it was not written by this feedmix version: run `feedmix pipeline run "
+                                     "--force` to write it again")
+        return doc
 
     def partitions(self, root: Path) -> dict:
         """``{key tuple: folder}`` of the partitions present under ``root``."""
@@ -232,15 +256,18 @@ def _entries():
         Dataset("reproduction", "datasets/reproduction", "table", "simulate", "the paper reproduction table",
                 units={"paper": "", "feedmix": "", "deviation": "1"}),
         Dataset("simulate_summary", "simulate_summary.json", "json", "simulate",
-                "day slip energy per design, the reproduction's deviations, the example series' settings"),
+                "day slip energy per design, the reproduction's deviations, the example series' settings",
+                schema="simulate_summary"),
         Dataset("wear", "datasets/wear", "table", "wear", "tread loss per design, phase and tyre per day"),
         Dataset("tyres", "datasets/tyres", "table", "wear",
                 "per design and tyre: slip energy, tread loss, life [h, d], mixer share, gain"),
         Dataset("wear_summary", "wear_summary.json", "json", "wear",
-                "the comparison's headline numbers, the claim check, the calibration, the assumptions"),
+                "the comparison's headline numbers, the claim check, the calibration, the assumptions",
+                schema="wear_summary"),
         Dataset("gain", "datasets/gain", "table", "gain", "Monte Carlo samples of the gain"),
         Dataset("sensitivity", "datasets/sensitivity", "table", "gain", "one-at-a-time sensitivity (tornado)"),
-        Dataset("gain_summary", "gain_summary.json", "json", "gain", "median and 5-95 % interval of the gain"),
+        Dataset("gain_summary", "gain_summary.json", "json", "gain", "median and 5-95 % interval of the gain",
+                schema="gain_summary"),
         Dataset("contact_laws", "datasets/contact_laws", "table", "contact",
                 "per contact law: gain, mixer share, slip-work ratio, slip energy per tyre and day, standstill share"),
         Dataset("breakaway", "datasets/breakaway", "table", "contact",
@@ -251,16 +278,18 @@ def _entries():
         Dataset("breakaway_lines", "datasets/breakaway_lines", "table", "contact",
                 "breakaway friction coefficient against auger speed per design and standstill phase"),
         Dataset("contact_summary", "contact_summary.json", "json", "contact",
-                "the contact laws' gains, the smallest breakaway margins, the gain map's law and grid"),
+                "the contact laws' gains, the smallest breakaway margins, the gain map's law and grid",
+                schema="contact_summary"),
         Dataset("logs", "datasets/logs", "partitioned", "ingest", "normalised field logs", ("log",), LOG_UNITS,
                 dictionary=False),
         Dataset("ingest_reports", "ingest", "keyed_json", "ingest", "one ingestion report per log",
                 suffix=".ingest.json"),
         Dataset("fusion", "datasets/fusion", "partitioned", "fuse",
                 "Kalman-smoothed states, slip power, unbalance per log", ("log",), FUSION_COLUMNS, dictionary=False),
-        Dataset("fusion_summaries", "fusion", "keyed_json", "fuse", "fusion summary with diagnostics per log"),
+        Dataset("fusion_summaries", "fusion", "keyed_json", "fuse", "fusion summary with diagnostics per log",
+                schema="fusion"),
         Dataset("fleet_fusion", "fleet/fusion.json", "json", "fleet_fuse",
-                "fusion summary of every fleet log, by machine and log"),
+                "fusion summary of every fleet log, by machine and log", schema="fusion", schema_depth=2),
         Dataset("fleet_machines", "datasets/fleet_machines", "table", "fleet",
                 "per machine: measured duty cycle, slip energy per auger hour, life and retrofit gain",
                 units=FLEET_UNITS),
@@ -276,7 +305,8 @@ def _entries():
         Dataset("fleet_gain_map", "datasets/fleet_gain_map", "table", "fleet",
                 "the fleet gain over k_a x L_bg with the posterior density", units=FLEET_UNITS),
         Dataset("fleet_summary", "fleet_summary.json", "json", "fleet",
-                "the evidence ladder's measured rungs, the wear-law fit, variants and warnings"),
+                "the evidence ladder's measured rungs, the wear-law fit, variants and warnings",
+                schema="fleet_summary"),
         Dataset("report", "report.html", "files", "report", "the wear comparison report",
                 members=("report.html", "report.md", "figures")),
     )
