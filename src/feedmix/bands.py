@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import ParameterError
+from .laws import LAWS, get_law
 
 #: Relative spread of each phase duration (assumed: +-30 %).
 DURATION_SPREAD = 0.3
@@ -40,9 +41,9 @@ DEFAULT_VARIED = (("wear", "k_a", "log-uniform"), ("wear", "L_bg", "uniform"), (
                   ("mixer", "m", "uniform"), ("mixer", "omega", "uniform"), ("wear", "tread_depth", "uniform"),
                   ("wear", "replacement_wear", "uniform"), ("wear", "tread_width", "uniform"),
                   ("wear", "rolling_circumference", "uniform"))
-#: The tyre law's parameters, varied when the study's contact law is ``tyre``.
-TYRE_VARIED = (("mixer", "tyre_cornering_coefficient", "uniform"), ("mixer", "tyre_relaxation_length", "uniform"),
-               ("mixer", "tyre_contact_half_length", "uniform"), ("mixer", "tyre_damping", "uniform"))
+#: The tyre law's parameters, varied when the study's contact law is ``tyre`` (its registry entry's
+#: :attr:`feedmix.laws.ContactModel.varied`, uniform).
+TYRE_VARIED = tuple(("mixer", name, "uniform") for name in LAWS["tyre"].varied)
 #: Not sampled (model-form choices).
 NOT_SAMPLED = {("wear", "exponent"): "the wear-law exponent is a model-form choice: study it with its own "
                                      "definition (pipelines/sensitivity.toml)",
@@ -95,7 +96,7 @@ def resolve_bands(raw: dict | None, params, wear, contact: str = "sine", backgro
         raise ParameterError(f"{where}: unknown table [bands.{sorted(bad)[0]}]; expected bands.mixer, bands.wear, "
                              "bands.duty_cycle")
     objs = {"mixer": params, "wear": wear}
-    chosen = list(DEFAULT_VARIED) + (list(TYRE_VARIED) if contact == "tyre" else [])
+    chosen = list(DEFAULT_VARIED) + [("mixer", name, "uniform") for name in get_law(contact).varied]
     if background == "distance":
         chosen = [("wear", "L_bg_km", "log-uniform") if (t, n) == ("wear", "L_bg") else (t, n, d)
                   for t, n, d in chosen]

@@ -181,7 +181,9 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
     params = _definition(config, sets, require_cycle=False).params
     table = reproduction_table(params, model=model, contact=contact, duration=duration)
     if not quiet:
-        law = "the paper's sine law, eq. (5)" if contact == "sine" else f"{contact} (not the paper's sine law)"
+        from .laws import PAPER_LAW
+
+        law = "the paper's sine law, eq. (5)" if contact == PAPER_LAW else f"{contact} (not the paper's sine law)"
         click.echo(f"model {model}, contact law {law}, {duration:g} s from rest; deviation = feedmix / paper - 1")
     with_pct = table.assign(deviation=table["deviation"].map(lambda x: f"{x:+.1%}"))
     click.echo(with_pct.to_string(index=False, float_format=lambda x: f"{x:.4g}"))

@@ -79,6 +79,9 @@ class ContactModel:
     map_as : str
         The law of the study's gain map: a law without a standstill steady state would
         integrate every standing phase of every grid day, so its map is of the ``tyre`` law.
+    varied : tuple of str
+        The law's own mixer parameters that the uncertainty study varies (the ``tyre`` law's
+        cornering coefficient, relaxation length, contact half length and damping).
     """
 
     name: str
@@ -92,6 +95,8 @@ class ContactModel:
     orbit_tol: float = DEFAULT_ORBIT_TOL
     fused_as: str = ""
     map_as: str = ""
+    #: Mixer parameters of the law the uncertainty study varies over their bands (:mod:`feedmix.bands`).
+    varied: tuple = ()
 
     @property
     def composite(self) -> bool:
@@ -120,7 +125,9 @@ LAWS: dict[str, ContactModel] = {law.name: law for law in (
          map_as="rolling"),
     _law("coulomb", "coulomb: regularised sign law", standstill_orbit=False, fused_as="coulomb", map_as="tyre"),
     _law("tyre", "tyre: carcass spring-damper and brush patch with relaxation length", stateful=True,
-         orbit_max_step=2.5e-3, orbit_tol=1e-6, fused_as="tyre", map_as="tyre"),
+         orbit_max_step=2.5e-3, orbit_tol=1e-6, fused_as="tyre", map_as="tyre",
+         varied=("tyre_cornering_coefficient", "tyre_relaxation_length", "tyre_contact_half_length",
+                 "tyre_damping")),
     _law("physical", "physical: rolling tanh law when driving, regularised Coulomb standing", standing="coulomb",
          driving="rolling", standstill_orbit=False, fused_as="tyre", map_as="tyre"),
 )}

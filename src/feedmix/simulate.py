@@ -54,6 +54,7 @@ from . import dynamics as dyn
 from .designs import Design, get_design, net_unbalance
 from .errors import ParameterError, SimulationError
 from .params import MixerParams
+from .laws import get_law
 from .wear import wear_work
 
 #: Output columns of :meth:`SimulationResult.to_pandas` with their units.
@@ -599,8 +600,8 @@ def periodic_orbit(params: MixerParams, design: Design | str, model: str = "pape
                           f"contact {contact!r}, omega {params.omega:g} rad/s, m {params.m:g} kg) "
                           f"after {max_iter} periods"
                           + ("; with the Coulomb law the wheels stick and the model has no other damping, so a "
-                             "free oscillation never dies out: use the transient method" if contact == "coulomb"
-                             else ""))
+                             "free oscillation never dies out: use the transient method"
+                             if not get_law(contact).standstill_orbit else ""))
 
 
 @numba.njit(cache=True)
