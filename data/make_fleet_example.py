@@ -1,7 +1,10 @@
 """Write data/fleet-example/: a SYNTHETIC fleet twin for pipelines/fleet-example.toml (not measured data).
 
 Twelve mixer wagons (baseline and two-way augers alternating), each with a
-90 s accelerometer log of its auger at standstill (phyphox CSV), monthly
+90 s accelerometer log of its auger at standstill (phyphox CSV) in the physics of
+the study the example serves (pipelines/fleet-example.toml, whose base is
+pipelines/default.toml: its model, contact law -- the tyre law -- mixer and wear
+parameters, from :class:`feedmix.study.Study`), monthly
 usage over 18 months and monthly tread readings of both tyres with a depth
 gauge's 0.3 mm error, all made by feedmix.fleet.synthetic.fleet_twin from a
 known wear law: k_a = 1.2e-4 mm^3/J and a background life of 15 000 km.
@@ -13,15 +16,18 @@ comment lines) say it in their names, and README.md beside them.  Run from the r
 
 from pathlib import Path
 
+from feedmix.config import load_config
 from feedmix.fleet.synthetic import HEADER, fleet_twin
 from feedmix.fusion.synthetic import write_phyphox_csv
+from feedmix.study import Study
 
 SEED = 7
 README = """# data/fleet-example: a SYNTHETIC fleet twin (not measured data)
 
 Made by `python data/make_fleet_example.py` (feedmix.fleet.synthetic.fleet_twin, seed 7): twelve
 mixer wagons, baseline and two-way augers alternating; per machine a 90 s phyphox accelerometer log of the
-auger at standstill (simulated by feedmix's paper model with the sine law and MEMS-like sensor errors),
+auger at standstill (simulated by feedmix's {model} model with the {contact} law of the default study, and
+MEMS-like sensor errors),
 monthly usage over 18 months (machines/usage.csv) and monthly tread readings of both tyres with a 0.3 mm
 depth-gauge error (tread.csv), from a known wear law: k_a = 1.2e-4 mm^3/J, background life 15 000 km.
 `feedmix pipeline run --config fleet-example` should recover them inside its intervals.
@@ -34,7 +40,11 @@ def write_csv(df, path):
 
 def main(root: Path = Path(__file__).resolve().parents[1], n_machines: int = 12) -> Path:
     out = root / "data" / "fleet-example"
-    twin = fleet_twin(n_machines, seed=SEED)
+    # the fleet example's definition is the default study plus [fleet] (whose files are written here, so it
+    # cannot be loaded before them): the twin's physics is that study's
+    study = Study.from_config(load_config(root / "pipelines" / "default.toml", ["sensors.logs=[]"]))
+    twin = fleet_twin(n_machines, seed=SEED, wear=study.wear, params=study.params, model=study.model,
+                      contact=study.contact)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     write_csv(twin.machines, out / "machines.csv")
     write_csv(twin.tread, out / "tread.csv")
@@ -44,9 +54,10 @@ def main(root: Path = Path(__file__).resolve().parents[1], n_machines: int = 12)
         folder.mkdir(exist_ok=True)
         # phyphox CSV has no comment lines: the file name and README.md say it is synthetic
         write_phyphox_csv(log, folder / "synthetic-standstill.csv", seed=SEED * 1000 + i)
-    (out / "README.md").write_text(README)
+    (out / "README.md").write_text(README.format(model=study.model, contact=study.contact))
     print(f"wrote {out}: {n_machines} machines, {len(twin.tread)} tread readings, {len(twin.usage)} usage rows; "
-          f"truth k_a = {twin.truth['k_a']:g} mm^3/J, L_bg = {twin.truth['L_bg_km']:g} km")
+          f"truth k_a = {twin.truth['k_a']:g} mm^3/J, L_bg = {twin.truth['L_bg_km']:g} km, "
+          f"{twin.truth['model']} model, contact law {twin.truth['contact']}")
     return out
 
 

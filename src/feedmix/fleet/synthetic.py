@@ -7,7 +7,9 @@ fleet's gain inside their intervals.  Per machine (design alternating
 baseline / two-way): a mixture mass and auger speed, the daily operating
 hours, the auger's share of them and the km driven; a short log of the auger
 at standstill made by :func:`feedmix.fusion.synthetic.working_day_log`
-(paper model, sine law, MEMS-like noise); monthly usage with +-10 % scatter;
+(in the model and contact law given, by default the default study's:
+the paper model with the tyre law, :func:`default_study_law`; MEMS-like
+noise); monthly usage with +-10 % scatter;
 monthly tread readings of both tyres with a depth gauge's error (0.3 mm
 standard deviation, assumed) from the wear law of :mod:`feedmix.wear`
 
@@ -44,7 +46,8 @@ class FleetTwin:
         ``{machine: accelerometer log DataFrame (t, acc_lat)}``.
     truth : dict
         ``k_a`` [mm^3 J^-1], ``L_bg_km`` [km], per machine ``slip_per_auger_hour`` [J h^-1],
-        ``mass`` [kg], ``omega`` [rad s^-1], ``auger_share``, ``km_per_hour``, ``hours_per_day``.
+        ``mass`` [kg], ``omega`` [rad s^-1], ``auger_share``, ``km_per_hour``, ``hours_per_day``;
+        ``model`` and ``contact``, the law that made the logs.
     """
 
     machines: pd.DataFrame
@@ -54,10 +57,23 @@ class FleetTwin:
     truth: dict
 
 
+def default_study_law() -> tuple[str, str]:
+    """Model and contact law of the default study: the bundled ``pipelines/default.toml``'s [study].
+
+    The one place the twin's default physics comes from, so that it follows the
+    definition (and :data:`feedmix.config.STUDY_KEYS` when the definition is silent).
+    """
+    from ..config import bundled_definitions, load_config
+
+    study = load_config(bundled_definitions()["default"], ["sensors.logs=[]"], require_cycle=False).study
+    return study["model"], study["contact"]
+
+
 def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float = 1.2e-4,
                L_bg_km: float = 15000.0, log_seconds: float = 90.0, rate: float = 50.0,
                depth_error: float = 0.3e-3, sensor_height: float = 0.5, start=dt.date(2025, 1, 31),
-               wear: wm.WearParams | None = None, params: MixerParams | None = None) -> FleetTwin:
+               wear: wm.WearParams | None = None, params: MixerParams | None = None,
+               model: str | None = None, contact: str | None = None) -> FleetTwin:
     """Make the twin (module docstring).
 
     Parameters
@@ -76,9 +92,19 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
         Accelerometer height above the centre of mass [m].
     start : datetime.date
         Date of the first reading (new tyres).
+    wear : WearParams, optional
+        Tread geometry (the truth's k_a and L_bg_km are the arguments above).
+    params : MixerParams, optional
+        Mixer parameters (each machine replaces m, m2 and omega).
+    model, contact : str, optional
+        Model and contact law that make the logs' slip energy (recorded in ``truth``);
+        the default study's when omitted (:func:`default_study_law`).
     """
     from ..fusion.synthetic import working_day_log
 
+    if model is None or contact is None:
+        law = default_study_law()
+        model, contact = model or law[0], contact or law[1]
     rng = np.random.default_rng(seed)
     wear = wear or wm.WearParams()
     params = params or MixerParams()
@@ -93,7 +119,8 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
         share = float(rng.uniform(0.4, 0.8))            # auger hours per operating hour
         kmh = float(rng.uniform(1.5, 5.0))              # km per operating hour (the default day: 4.5)
         log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m), design,
-                                     log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i)
+                                     log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i,
+                                     model=model, contact=contact)
         logs[name] = log
         slip = np.asarray(truth["slip_energy"], float) / log_seconds * 3600.0   # [J per auger hour] per wheel
         mrows.append({"machine": name, "design": design, "sensor_height_m": sensor_height,
@@ -121,7 +148,7 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
                          "auger_share": share, "km_per_hour": kmh, "hours_per_day": per_day}
     return FleetTwin(pd.DataFrame(mrows), pd.DataFrame(trows), pd.DataFrame(urows), logs,
                      {"k_a": k_a, "L_bg_km": L_bg_km, "machines": truth_m, "depth_error": depth_error,
-                      "model": "paper", "contact": "sine"})
+                      "model": model, "contact": contact})
 
 
 def _month_end(start: dt.date, months: int) -> dt.date:
