@@ -70,6 +70,11 @@ class Calibration:
     L_bg_hours : float
         The background life the fit held fixed [h] (with background per distance: L_bg_km over the
         day's km per operating hour).
+    contact : str or None
+        Contact law of the day simulation whose wear work rate the fit used (None: not said;
+        :meth:`feedmix.study.Study.calibrate` sets it).
+    background : str or None
+        Background wear mode of the study, ``hours`` or ``distance`` (None: not said).
     """
 
     k_a: float
@@ -81,6 +86,8 @@ class Calibration:
     dk_a_dL_bg: float
     n: int
     L_bg_hours: float = math.nan
+    contact: str | None = None
+    background: str | None = None
 
     def to_dict(self) -> dict:
         return dict(vars(self))

@@ -278,12 +278,25 @@ def calibrate(csv_file, config, sets, design, quiet, verbose):
     from .study import Study
 
     cfg = _definition(config, [*sets, *([f"calibration.design={_toml_str(design)}"] if design else [])])
-    result = Study.from_config(cfg).calibrate(read_tread_csv(csv_file), cfg.calibration["design"])
+    study = Study.from_config(cfg, with_bands=True)  # the definition's [bands]: the band k_a is checked against
+    result = study.calibrate(read_tread_csv(csv_file), cfg.calibration["design"], laws=cfg.study["contact_laws"])
     fit, refit = result.fit, result.comparison
-    click.echo(f"k_a = {fit.k_a:.4g} +- {fit.k_a_std:.2g} mm^3/J (1 sigma) from {fit.n} measurements on "
-               f"{cfg.calibration['design']!r}; wear rate {fit.slope * 1e3:.5f} mm/h, residual "
-               f"{fit.residual_std * 1e3:.2f} mm; with L_bg held at {cfg.wear.L_bg:g} h "
+    held = (f"{cfg.wear.L_bg_km:g} km (= {fit.L_bg_hours:.4g} h at the day's {study.km_per_hour():.3g} km/h)"
+            if study.background == "distance" else f"{fit.L_bg_hours:g} h")
+    band = (f" [outside its study band {result.k_a_band[0]:.3g}..{result.k_a_band[1]:.3g} mm^3/J]"
+            if result.outside_band else "")
+    click.echo(f"k_a = {fit.k_a:.4g} +- {fit.k_a_std:.2g} mm^3/J (1 sigma){band} from {fit.n} measurements on "
+               f"{cfg.calibration['design']!r} under the {fit.contact} contact law ({study.model} model), "
+               f"background wear per {fit.background}; wear rate {fit.slope * 1e3:.5f} mm/h, residual "
+               f"{fit.residual_std * 1e3:.2f} mm; with the background life held at {held} "
                f"(dk_a/dL_bg = {fit.dk_a_dL_bg:.2g} mm^3/J per h)")
+    if len(result.k_a_by_law) > 1:
+        click.echo("k_a by contact law: " + ", ".join(
+            f"{law} {k:.3g}" + (" (the study's)" if law == fit.contact else "") for law, k in result.k_a_by_law.items())
+            + f" mm^3/J; spread {result.law_spread:.2g} mm^3/J")
+    echo = _echo(quiet, verbose)
+    for text in result.warnings:
+        echo.warn(text)
     if refit:
         click.echo(f"durability gain with the fitted k_a: {refit.gain:+.1%} (mixer share {refit.share:.1%})")
     else:

@@ -186,16 +186,51 @@ class CalibrationResult:
     source : dict
         ``file`` (name of the tread CSV) and ``example`` (True when the file says
         it is an invented example, not a measurement).
+    k_a_by_law : dict
+        k_a fitted to the same readings under each contact law refitted (the study's own
+        included) [mm^3 J^-1], by law name.
+    k_a_band : tuple of float or None
+        The study band of k_a (low, high) [mm^3 J^-1]; None when the study does not vary k_a.
+    warnings : list of str
+        What the numbers need said beside them: the laws disagree by more than the
+        statistical interval, the fitted k_a lies outside its study band, a law had no result.
     """
 
     fit: object
     comparison: Comparison | None
     design: str
     source: dict
+    k_a_by_law: dict = field(default_factory=dict)
+    k_a_band: tuple | None = None
+    warnings: list = field(default_factory=list)
 
     @property
     def gain(self) -> float | None:
         return self.comparison.gain if self.comparison else None
+
+    @property
+    def law_spread(self) -> float:
+        """Largest minus smallest k_a over the contact laws refitted [mm^3 J^-1] (0 with one law)."""
+        k = [v for v in self.k_a_by_law.values() if math.isfinite(v)]
+        return float(max(k) - min(k)) if k else 0.0
+
+    @property
+    def law_spread_exceeds_sigma(self) -> bool:
+        """True when the laws' k_a spread exceeds the fit's statistical 1-sigma interval."""
+        return self.law_spread > self.fit.k_a_std
+
+    @property
+    def outside_band(self) -> bool:
+        """True when the fitted k_a lies outside its study band (False without a band)."""
+        return self.k_a_band is not None and not (self.k_a_band[0] <= self.fit.k_a <= self.k_a_band[1])
+
+    def to_dict(self) -> dict:
+        """The fit's numbers (:meth:`feedmix.calibration.Calibration.to_dict`) and the laws' spread and band check
+        (the ``calibration`` of ``wear_summary.json``)."""
+        return {**self.fit.to_dict(), "k_a_by_law": dict(self.k_a_by_law), "law_spread": self.law_spread,
+                "law_spread_exceeds_sigma": self.law_spread_exceeds_sigma,
+                "k_a_band": list(self.k_a_band) if self.k_a_band is not None else None,
+                "outside_band": self.outside_band, "warnings": list(self.warnings)}
 
 
 @dataclass
@@ -747,9 +782,15 @@ class Study:
         return out, notes
 
     # ------------------------------------------------------------------------------ calibration
-    def calibrate(self, tread, design: str | None = None, days: Mapping[str, DayResult] | None = None
-                  ) -> CalibrationResult:
+    def calibrate(self, tread, design: str | None = None, days: Mapping[str, DayResult] | None = None,
+                  laws=()) -> CalibrationResult:
         """Fit k_a to measured tread depths of ``design`` and re-run the comparison with it.
+
+        The fit divides the measured wear rate by the simulated wear work rate, which the
+        contact law sets: the same readings give another k_a under another law.  They are
+        refitted under each of ``laws`` (and the study's own); the result warns when the
+        laws' k_a spread exceeds the fit's statistical 1-sigma interval, and when the
+        fitted k_a lies outside its study band (:meth:`study_bands`).
 
         Parameters
         ----------
@@ -758,8 +799,12 @@ class Study:
         design : str, optional
             Design the tyres were measured on (default: the baseline).
         days : mapping, optional
-            Day results by design name, simulated when missing.
+            Day results of the study's own law by design name, simulated when missing.
+        laws : sequence of str, optional
+            Contact laws to refit k_a under besides the study's (e.g. the definition's
+            ``study.contact_laws``).
         """
+        import dataclasses
         from pathlib import Path
 
         from .calibration import fit_k_a
@@ -768,10 +813,36 @@ class Study:
         days = dict(days or {})
         for name in {design, self.baseline, self.improved} - set(days):
             days[name] = self.day(name)
-        rate = float(np.mean(days[design].wear_work)) / self.cycle.operating_seconds_per_day
-        fit = fit_k_a(tread, rate, self.effective_wear())
-        refit = self.compare(days, self.wear.replace(k_a=fit.k_a)) if fit.k_a >= 0 else None
-        return CalibrationResult(fit, refit, design, {"file": Path(tread.path).name, "example": bool(tread.example)})
+        w = self.effective_wear()
+        op_s = self.cycle.operating_seconds_per_day
+
+        def fit_under(law: str, day: DayResult):
+            return dataclasses.replace(fit_k_a(tread, float(np.mean(day.wear_work)) / op_s, w), contact=law,
+                                       background=self.background)
+
+        fit = fit_under(self.contact, days[design])
+        by_law, said = {self.contact: fit.k_a}, []
+        for law in dict.fromkeys(laws):
+            if law == self.contact:
+                continue
+            try:
+                by_law[law] = fit_under(law, dataclasses.replace(self, contact=law).day(design)).k_a
+            except SimulationError as exc:  # a law without a day here (no steady state): said, not fitted
+                said.append(f"k_a not refitted under the {law} law: {exc}")
+        by_law = {law: by_law[law] for law in dict.fromkeys([*laws, self.contact]) if law in by_law}
+        band = next(((b.low, b.high) for b in self.study_bands() if b.key == "wear.k_a"), None)
+        result = CalibrationResult(fit, None, design, {"file": Path(tread.path).name, "example": bool(tread.example)},
+                                   by_law, band, said)
+        if result.law_spread_exceeds_sigma:
+            values = ", ".join(f"{law} {k:.3g}" for law, k in by_law.items())
+            said.insert(0, f"the contact laws disagree on k_a by {result.law_spread:.2g} mm^3/J, more than the fit's "
+                           f"1-sigma interval {fit.k_a_std:.2g} mm^3/J ({values} mm^3/J; this fit is the "
+                           f"{self.contact} law's): the fitted k_a depends on the contact law more than on the readings")
+        if result.outside_band:
+            said.insert(0, f"the fitted k_a = {fit.k_a:.3g} mm^3/J lies outside its study band "
+                           f"{band[0]:.3g}..{band[1]:.3g} mm^3/J (wear.k_a)")
+        result.comparison = self.compare(days, self.wear.replace(k_a=fit.k_a)) if fit.k_a >= 0 else None
+        return result
 
     # ---------------------------------------------------------------------------- example series
     def example_series(self, seconds: float = 20.0, rate: float = 50.0,
@@ -919,7 +990,7 @@ def wear_summary(study: Study, comparison: Comparison, calibration: CalibrationR
     """The ``wear_summary.json`` document: comparison, calibration, parameters, duty cycle, assumptions."""
     cal = calibration
     return {"comparison": comparison.summary(),
-            "calibration": cal.fit.to_dict() if cal else None,
+            "calibration": cal.to_dict() if cal else None,
             "calibration_design": cal.design if cal else None,
             "gain_calibrated": cal.gain if cal else None,
             "calibration_source": cal.source if cal else None,

@@ -245,7 +245,10 @@ def wear_node(cfg, inputs, ctx: Context) -> dict:
     cal = None
     if cfg.calibration["tread_csv"]:
         cal = study.calibrate(read_tread_csv(cfg.resolve(cfg.calibration["tread_csv"])), cfg.calibration["design"],
-                              days)
+                              days, laws=cfg.study["contact_laws"])  # k_a refitted under each law compared
+        ctx.log(f"wear: calibrated k_a {cal.fit.k_a:.3g} +- {cal.fit.k_a_std:.2g} mm^3/J under the {study.contact} law")
+        for text in cal.warnings:
+            ctx.warn(f"calibration: {text}")
     ctx.log(f"wear: gain {cmp_.gain:+.1%} at the defaults, mixer share {cmp_.share:.1%}")
     return {"wear": cmp_.phases, "tyres": cmp_.tyres, "wear_summary": wear_summary(study, cmp_, cal)}
 
@@ -527,7 +530,8 @@ STAGES: tuple[Stage, ...] = (
           ("mixer", "designs", "duty_cycle", "wear.exponent", "wear.p_ref", "study.timeseries_seconds",
            "study.timeseries_rate") + _PAIR, simulate_node),
     Stage("wear", "tread wear, tyre life, gain, claim check, calibration",
-          ("mixer", "designs", "duty_cycle", "wear", "bands", "calibration") + _PAIR, wear_node, reads=("slip",),
+          ("mixer", "designs", "duty_cycle", "wear", "bands", "calibration", "study.contact_laws") + _PAIR, wear_node,
+          reads=("slip",),
           files=lambda cfg, logs: [cfg.resolve(cfg.calibration["tread_csv"])] if cfg.calibration["tread_csv"] else []),
     Stage("gain", "Monte Carlo of the gain and its sensitivity",
           ("mixer", "designs", "duty_cycle", "wear", "bands", "study.monte_carlo_samples", "study.seed") + _PAIR,

@@ -224,7 +224,10 @@ def headline_section(run: Run, fig: _Figures) -> Section:
                      + (f" ({src['file']})" if src.get("file") else "") + f": {num(cal['k_a'])} ± "
                      f"{num(cal['k_a_std'], 2)} mm³/J (1σ), with the background life held at "
                      f"{num(cal.get('L_bg_hours', ws['params']['wear']['L_bg']))} h (dk_a/dL_bg = {num(cal['dk_a_dL_bg'], 2)} mm³/J "
-                     f"per h).{example}"))
+                     f"per h)" + (f", under the {cal['contact']} contact law" if cal.get("contact") else "") + "."
+                     + (" By contact law: " + ", ".join(f"{law} {num(k)}" for law, k in cal["k_a_by_law"].items())
+                        + " mm³/J." if len(cal.get("k_a_by_law") or {}) > 1 else "")
+                     + "".join(f" Warning: {w}." for w in cal.get("warnings") or []) + example))
     else:
         rows.append(("Gain with the calibrated k_a", "not calibrated",
                      "the fleet's tread readings calibrate the wear law in the ladder above; no single-design "
