@@ -180,13 +180,16 @@ class Profile:
 def _rk4_schedule(y, h, n_steps, every, p, omega, theta, amp, t_start, out_y, out_f):
     """RK4 with the auger speed, phase and unbalance (m R) tabulated at half steps; samples every ``every`` steps.
 
-    ``omega[j], theta[j], amp[j]`` hold the values at ``t_start + j h / 2``.
+    ``omega[j], theta[j], amp[j]`` hold the values at ``t_start + j h / 2``.  The state may carry a
+    contact law's internal states after the ten mechanical and energy states (the tyre law's 14,
+    :func:`feedmix.dynamics.n_state`): every loop runs over ``len(y)``.
     """
-    k1 = np.empty(10)
-    k2 = np.empty(10)
-    k3 = np.empty(10)
-    k4 = np.empty(10)
-    tmp = np.empty(10)
+    n = y.shape[0]
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
     q = p.copy()
     phase0 = p[dyn.UPHASE]
     n_out = 0
@@ -203,22 +206,22 @@ def _rk4_schedule(y, h, n_steps, every, p, omega, theta, amp, t_start, out_y, ou
             n_out += 1
         if i == n_steps:
             break
-        for s in range(10):
+        for s in range(n):
             tmp[s] = y[s] + 0.5 * h * k1[s]
         q[dyn.OMEGA] = omega[j + 1]
         q[dyn.UPHASE] = theta[j + 1] - omega[j + 1] * (t + 0.5 * h) + phase0
         q[dyn.UAMP] = amp[j + 1]
         dyn.rhs_into(t + 0.5 * h, tmp, q, k2)
-        for s in range(10):
+        for s in range(n):
             tmp[s] = y[s] + 0.5 * h * k2[s]
         dyn.rhs_into(t + 0.5 * h, tmp, q, k3)
-        for s in range(10):
+        for s in range(n):
             tmp[s] = y[s] + h * k3[s]
         q[dyn.OMEGA] = omega[j + 2]
         q[dyn.UPHASE] = theta[j + 2] - omega[j + 2] * (t + h) + phase0
         q[dyn.UAMP] = amp[j + 2]
         dyn.rhs_into(t + h, tmp, q, k4)
-        for s in range(10):
+        for s in range(n):
             y[s] += h / 6.0 * (k1[s] + 2.0 * k2[s] + 2.0 * k3[s] + k4[s])
 
 
@@ -293,9 +296,10 @@ def working_day_log(params: MixerParams, design: Design | str, duration: float, 
     theta = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * 0.5 * h)])
     amp = mass(np.maximum(th, 0.0)) * r_net * on
     n_out = n_steps // every + 1
-    ys = np.empty((n_out, dyn.N_STATE))
-    fs = np.empty((n_out, dyn.N_STATE))
-    _rk4_schedule(np.zeros(dyn.N_STATE), h, n_steps, every, packed, np.ascontiguousarray(w), theta,
+    n_y = dyn.n_state(contact)  # the tyre law's patch states too: a 10-state vector would be read past its end
+    ys = np.empty((n_out, n_y))
+    fs = np.empty((n_out, n_y))
+    _rk4_schedule(np.zeros(n_y), h, n_steps, every, packed, np.ascontiguousarray(w), theta,
                   np.ascontiguousarray(amp), t_start, ys, fs)
     i0 = n_warm // every
     ys, fs = ys[i0:], fs[i0:]
