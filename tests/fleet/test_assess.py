@@ -29,7 +29,9 @@ def study():
 def fused(twin, study):
     out = {}
     for _, m in twin.machines.iterrows():
-        res = fuse(twin.logs[m["machine"]], study.params, m["design"], FusionSettings(sensor_height=0.5))
+        # fused with the law the twin's logs were made with (the default study's; the fusion's own default may differ)
+        settings = FusionSettings(sensor_height=0.5, model=twin.truth["model"], contact=twin.truth["contact"])
+        res = fuse(twin.logs[m["machine"]], study.params, m["design"], settings)
         out[m["machine"]] = {"log": res.summary}
     return out
 
