@@ -6,7 +6,9 @@ stage bodies.  It is run from a frozen copy of that definition
 (tests/data/reference/default/definition.toml: pipelines/default.toml as it was, the paper's
 sine law, with its relative paths pointing to the same data, and, marked "[frozen copy]", the
 settings whose defaults moved since: the background wear per operating hour, the uncertainty
-study's parameters and the wear law's reference power), so the test follows the code, not the default definition,
+study's parameters and the wear law's reference power; the example tread file and field log as frozen copies
+beside it, since the examples were regenerated in the default study's physics), so the test follows the code, not
+the default definition,
 which moves on (its contact law, its tables).  Every summary
 value and table cell must agree to 1e-9 relative: the same computation in another order may
 differ in the last bits, nothing more.  The fused log is
