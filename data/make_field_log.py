@@ -27,7 +27,9 @@ def main() -> Path:
     cfg = load_config(root / "pipelines" / "default.toml", ["sensors.logs=[]"])
     study = Study.from_config(cfg)
     design, height = cfg.sensors["design"], float(cfg.fusion_settings.sensor_height)
-    log, truth = synthetic_log(study.params, get_design(design, study.designs),
+    # mixing at standstill: V = 0 (the mixer's V, 1.4 m/s, would roll the tyre law's tyres, which a standing
+    # log's fusion, holding the patch stuck, does not see)
+    log, truth = synthetic_log(study.params.replace(V=0.0), get_design(design, study.designs),
                                DURATION, RATE, sensor_height=height, seed=SEED, model=study.model,
                                contact=study.contact)
     out = root / "data" / "field_log_synthetic.csv"

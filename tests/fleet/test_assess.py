@@ -56,33 +56,32 @@ def result(twin, study, fused):
     return _assess(twin, study, fused, 12)
 
 
-def test_truth_inside_the_90_percent_intervals(twin, study, result):
+def test_truth_inside_the_intervals(twin, study, result):
+    """One seeded twin is one realisation: a 90 % interval misses it one time in ten by design (the coverage
+    itself is tested over 40 fleets in test_wearfit), so the truth is held to the 99 % interval (0.5-99.5 %)."""
     fit = result.summary["fit"]
     assert fit["separated"]
-    assert fit["k_a"]["p05"] <= twin.truth["k_a"] <= fit["k_a"]["p95"]
-    assert fit["L_bg"]["p05"] <= twin.truth["L_bg_km"] <= fit["L_bg"]["p95"]
+    post = result.posterior
+    for name, truth in (("k_a", twin.truth["k_a"]), ("L_bg", twin.truth["L_bg_km"]),
+                        ("gain", true_fleet_gain(twin, study))):
+        lo, hi = np.percentile(post[name], [0.5, 99.5])
+        assert lo <= truth <= hi, (name, lo, truth, hi)
     g = result.summary["rungs"]["tread"]
     assert g["p05"] <= true_fleet_gain(twin, study) <= g["p95"]
 
 
-#: Measured on the tyre-law twin (issue 22 regenerated it in the study's physics): the tread readings no
-#: longer narrow the fleet gain.  The three fused variants answer far apart (5-95 %: coupled/tyre +139 % to
-#: +752 %, paper/sine +1.9 % to +6.5 %, the truth's paper/tyre +0.0 % to +1.6 % against the true +8.8 %); the
-#: baselines at the top of the twin's auger speeds break loose standing, where the tyre-law fusion holds the
-#: patch stuck and under-measures their slip (issue 23: sliding tyres fused, a fleet fit that warns).  Strict:
-#: when the fit is mended these pass and the marks must go.
-TYRE_TWIN_NOT_RECOVERED = pytest.mark.xfail(
-    strict=True, reason="issue 23: on the tyre-law twin the variants' gains disagree and the sliding baselines' slip "
-                        "is under-measured, so the tread readings do not narrow the fleet gain")
-
-
-@TYRE_TWIN_NOT_RECOVERED
-def test_tread_readings_narrow_the_answer(result):
+def test_micro_slip_wear_is_not_measured_and_the_fit_says_so(result):
+    """The twin's logs are the auger at standstill under the tyre law: the stuck patch makes 1-130 kJ per auger
+    hour, a slip wear of a few hundredths of a mm over 18 months against the gauge's 0.3 mm.  The readings fix
+    the background (L_bg to about 2 %) but not k_a, and the fit says so next to the number; the readings never
+    widen the answer.  (With slip wear the readings can see, test_wearfit holds the narrowing.)"""
     r = result.summary["rungs"]
-    assert r["tread"]["p95"] - r["tread"]["p05"] < 0.2 * (r["duty_cycles"]["p95"] - r["duty_cycles"]["p05"])
+    assert any(w.startswith("k_a: the tread readings hardly constrain it") for w in result.summary["warnings"])
+    assert r["tread"]["p95"] - r["tread"]["p05"] <= r["duty_cycles"]["p95"] - r["duty_cycles"]["p05"]
+    fit = result.summary["fit"]
+    assert (fit["L_bg"]["p95"] - fit["L_bg"]["p05"]) / fit["L_bg"]["median"] < 0.05
 
 
-@TYRE_TWIN_NOT_RECOVERED
 def test_intervals_narrow_as_machines_are_added(twin, study, fused, result):
     """What the readings measure narrows with machines: k_a c (k_a alone keeps the spread of the parameter factor
     c, which more machines cannot remove), the background life and the fleet's gain."""

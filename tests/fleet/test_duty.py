@@ -35,3 +35,15 @@ def test_older_summaries_without_the_log_energy_use_the_window_energy():
                                 "log_likelihood": 0.0}])
     cyc = measured_cycle("m1", "baseline", {"log": s})
     np.testing.assert_allclose(cyc.slip_per_auger_hour["paper/tyre"], [7.0, 7.0])
+
+
+def test_a_variant_the_fusion_excluded_does_not_enter_the_fleet():
+    """A variant whose fused unbalance the declared design and load contradict (``excluded`` by the fusion)
+    would weigh the fleet's model average with a slip energy the fusion itself rejected."""
+    s = _summary(HOUR, 2.0e5, [{"model": "paper", "contact": "tyre", "slip_energy_J": [7.0, 7.0],
+                                "slip_energy_J_log": [7.0, 7.0], "log_likelihood": 0.0},
+                               {"model": "coupled", "contact": "tyre", "slip_energy_J": [9.0, 9.0],
+                                "slip_energy_J_log": [9.0e3, 9.0e3], "log_likelihood": 0.0,
+                                "excluded": "its fused unbalance is 20% of the declared design's"}])
+    cyc = measured_cycle("m1", "baseline", {"log": s})
+    assert set(cyc.slip_per_auger_hour) == {"paper/sine", "paper/tyre"}

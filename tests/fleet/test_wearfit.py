@@ -12,14 +12,14 @@ AREA, USABLE = wm.tread_area(W), wm.usable_depth(W)
 K_TRUE, L_TRUE = 1.2e-4, 15000.0  # [mm^3/J], [km]: inside the bands 1e-5..1e-3 and 5 000..40 000 km
 
 
-def _fleet(n, seed, same_duty=False, months=18, error=0.3e-3):
+def _fleet(n, seed, same_duty=False, months=18, error=0.3e-3, slip_scale=1.0):
     """Readings of ``n`` machines with known slip per auger hour, auger share and km per hour (module truth)."""
     rng = np.random.default_rng(seed)
     rows, slip, share, kmh = [], {}, {}, {}
     for i in range(n):
         m = f"M{i}"
         # slip per auger hour [J/h]: baseline-like 8-18 MJ/h, two-way-like a quarter of it
-        s = 13e6 if same_duty else rng.uniform(8e6, 18e6) * (0.25 if i % 2 else 1.0)
+        s = (13e6 if same_duty else rng.uniform(8e6, 18e6) * (0.25 if i % 2 else 1.0)) * slip_scale
         a, v, per_day = (0.6, 5.0, 3.5) if same_duty else (rng.uniform(0.4, 0.8), rng.uniform(2, 8),
                                                              rng.uniform(2, 5))
         slip[m], share[m], kmh[m] = {"truth": [s, s]}, a, v
@@ -79,3 +79,18 @@ def test_too_few_readings_refused():
     exp = _fleet(1, 1, months=1)
     with pytest.raises(ValueError, match="degrees of freedom"):
         _fit(exp)
+
+
+def test_the_90_percent_intervals_cover_the_truth_nine_times_in_ten():
+    """Calibration, not luck: over 40 seeded fleets the 90 % intervals of L_bg and k_a cover the truth about
+    90 % of the time (a binomial 90 % of 40 lies in 31..39 with 99.6 % probability)."""
+    hits = np.array([[s["L_bg"]["p05"] <= L_TRUE <= s["L_bg"]["p95"], s["k_a"]["p05"] <= K_TRUE <= s["k_a"]["p95"]]
+                     for s in (_fit(_fleet(12, 100 + i), seed=i).summary for i in range(40))])
+    assert 31 <= hits[:, 0].sum() <= 39 and 31 <= hits[:, 1].sum() <= 39, hits.sum(axis=0)
+
+
+def test_slip_wear_below_the_readings_error_is_said():
+    """A fleet whose slip makes micro-wear (the tyre law's stuck patch, tens of kJ per auger hour) cannot fix k_a."""
+    fit = _fit(_fleet(12, 7, slip_scale=1 / 500))  # 16-36 kJ/h instead of 8-18 MJ/h
+    assert any(w.startswith("k_a: the tread readings hardly constrain it") for w in fit.warnings)
+    assert not any(w.startswith("k_a: the tread readings hardly constrain it") for w in _fit(_fleet(12, 7)).warnings)

@@ -29,6 +29,7 @@ from .. import wear as wm
 from ..dutycycle import DutyCycle, Phase
 from . import answer as ans
 from .duty import MeasuredCycle, measured_cycle
+from .tables import usage_at_readings
 from .wearfit import exposures, fit_wear_law
 
 #: Length of the stand-in day the model ratios are computed on [s] (phases weighted by their measured shares;
@@ -225,6 +226,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
     if tread is not None:
         rd = tread[tread["machine"].isin(used)].reset_index(drop=True)
         if len(rd):
+            rd = usage_at_readings(rd, usage)  # the distance and auger hours each reading had run up
             exp = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
                             {m.machine: m.km_per_hour for m in inputs}, mode)
             fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed, l_log=l_log)

@@ -134,6 +134,8 @@ def measured_cycle(machine: str, design: str, summaries: dict) -> MeasuredCycle:
         for v in (s.get("uncertainty") or {}).get("variants", []):
             if "slip_energy_J" not in v:  # skipped: the law does not apply to this log
                 continue
+            if v.get("excluded"):  # the fusion found it contradicted by the declared design and load
+                continue
             # slip_energy_J is over the fusion's variant window; slip_energy_J_log over the whole log
             per_log[f"{v['model']}/{v['contact']}"] = _wheels(v.get("slip_energy_J_log", v["slip_energy_J"]))
         for k, val in per_log.items():

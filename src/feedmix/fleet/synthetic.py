@@ -118,8 +118,9 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
         per_day = float(rng.uniform(2.0, 4.0))          # operating hours a day
         share = float(rng.uniform(0.4, 0.8))            # auger hours per operating hour
         kmh = float(rng.uniform(1.5, 5.0))              # km per operating hour (the default day: 4.5)
-        log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m), design,
-                                     log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i,
+        # the auger at standstill: V = 0 (the mixer's V, 1.4 m/s, would roll the tyre law's tyres)
+        log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m, V=0.0),
+                                     design, log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i,
                                      model=model, contact=contact)
         logs[name] = log
         slip = np.asarray(truth["slip_energy"], float) / log_seconds * 3600.0   # [J per auger hour] per wheel

@@ -25,6 +25,7 @@ import datetime as dt
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..calibration import EXAMPLE_WORDS
@@ -193,6 +194,57 @@ def read_usage(path, machines: pd.DataFrame) -> pd.DataFrame:
                                        "hours; give one row per day, week or month", line=r["line"],
                                  column="operating_hours")
     return df.sort_values(["machine", "date"], kind="stable", ignore_index=True)
+
+
+def usage_at_readings(readings: pd.DataFrame, usage: pd.DataFrame | None) -> pd.DataFrame:
+    """The readings with the distance and auger hours their machine's usage had run up at each reading.
+
+    The usage rows are periods ending at their dates; their cumulative km and auger hours are
+    interpolated linearly in time at each reading's date.  The first period starts at the
+    machine's first reading when that lies within one period before its end, else one period
+    (the second's length) before.  Only differences between a tyre's readings enter the wear
+    fit (each tyre's new depth is fitted), so a common start cancels.  A machine whose readings
+    fall outside its usage (or without usage) keeps ``km`` as read and gets no ``auger_hours``
+    (NaN: the fit uses auger share x hours and km per hour x hours, averages of the usage).
+
+    Parameters
+    ----------
+    readings : DataFrame
+        :func:`read_tread`.
+    usage : DataFrame or None
+        :func:`read_usage`.
+
+    Returns
+    -------
+    DataFrame
+        A copy of ``readings`` with ``km`` filled where it was not read and a column ``auger_hours`` [h].
+    """
+    out = readings.copy()
+    out["auger_hours"] = np.nan
+    if usage is None:
+        return out
+    for machine, rows in out.groupby("machine", sort=False):
+        u = usage[usage["machine"] == machine]
+        if len(u) < 2:
+            continue
+        ends = np.array([_days(d) for d in u["date"]], dtype=float)
+        first = _days(min(rows["date"]))
+        span = ends[1] - ends[0]
+        start = first if ends[0] - span <= first <= ends[0] else ends[0] - span
+        at = np.array([_days(d) for d in rows["date"]], dtype=float)
+        if np.any(np.diff(ends) <= 0) or at.min() < start or at.max() > ends[-1]:
+            continue
+        t = np.concatenate([[start], ends])
+        km = np.interp(at, t, np.concatenate([[0.0], np.cumsum(u["km"].to_numpy(float))]))
+        aug = np.interp(at, t, np.concatenate([[0.0], np.cumsum(u["auger_hours"].to_numpy(float))]))
+        read = rows["km"].to_numpy(float)
+        out.loc[rows.index, "km"] = np.where(np.isfinite(read), read, km)
+        out.loc[rows.index, "auger_hours"] = aug
+    return out
+
+
+def _days(date) -> float:
+    return float(date.toordinal())
 
 
 def machine_logs(folder, machines: pd.DataFrame) -> dict[str, list[Path]]:

@@ -88,7 +88,9 @@ def exposures(readings: pd.DataFrame, slip: dict, auger_share: dict, km_per_hour
     Parameters
     ----------
     readings : DataFrame
-        ``machine``, ``wheel`` (1 or 3), ``hours`` [h], ``km`` [km] (NaN: not read), ``depth_mm`` [mm].
+        ``machine``, ``wheel`` (1 or 3), ``hours`` [h], ``km`` [km] (NaN: not read), ``depth_mm`` [mm];
+        optionally ``auger_hours`` [h], the cumulative auger hours at the reading (NaN: not known), which
+        replaces auger share x hours in the slip exposure (:func:`feedmix.fleet.tables.usage_at_readings`).
     slip : dict
         ``{machine: {variant: [wheel 1, wheel 3] slip energy per auger hour [J h^-1]}}``.
     auger_share : dict
@@ -109,10 +111,12 @@ def exposures(readings: pd.DataFrame, slip: dict, auger_share: dict, km_per_hour
     order = [v for v in next(iter(slip.values())) if v in variants]
     share = readings["machine"].map(auger_share).to_numpy(float)
     wheel_ix = (readings["wheel"].to_numpy() == 3).astype(int)
+    aug = readings["auger_hours"].to_numpy(float) if "auger_hours" in readings else np.full(len(readings), np.nan)
+    aug = np.where(np.isfinite(aug), aug, share * hours)
     x = {}
     for v in order:
         per = np.array([slip[m][v][w] for m, w in zip(readings["machine"], wheel_ix)], dtype=float)
-        x[v] = per * share * hours
+        x[v] = per * aug
     if mode == "hours":
         y = hours
     else:
@@ -157,8 +161,6 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
     if dof < 3:
         raise ValueError(f"{n} readings of {n_tyres} tyres leave {dof} degrees of freedom; at least 3 are needed")
     nk, nl, nc = grid
-    ks = _log_uniform_axis(*k_band, nk)
-    ls = _log_uniform_axis(*l_band, nl) if l_log else np.linspace(*l_band, nl)
     sig = math.log1p(c_std) if c_std > 0 else 0.0
     if sig > 0:
         z = np.linspace(-2.5, 2.5, nc)
@@ -167,18 +169,43 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
         cs, logpc = np.ones(1), np.zeros(1)
     yt = _demean(exp.depth, exp.tyre, n_tyres)
     Yt = _demean(exp.background, exp.tyre, n_tyres)
-    a_axis = slip_depth(ks[:, None, None] * cs[None, None, :], 1.0, area)   # [m per J]
-    b_axis = background_depth(1.0, ls, usable)[None, :, None]             # [m per km or per h]
-    logpost, stats = {}, {}
+    stats = {}
     for v, x in exp.slip.items():
         Xt = _demean(x, exp.tyre, n_tyres)
-        sxx, syy, sYY = Xt @ Xt, yt @ yt, Yt @ Yt
-        sxy, syY, sxY = yt @ Xt, yt @ Yt, Xt @ Yt
-        rss = (syy + a_axis**2 * sxx + b_axis**2 * sYY + 2 * a_axis * sxy + 2 * b_axis * syY
-               + 2 * a_axis * b_axis * sxY)
-        logpost[v] = -0.5 * dof * np.log(np.maximum(rss, 1e-300)) + logpc[None, None, :]
-        stats[v] = (sxx, sYY, sxY, sxy, syY, syy)
-    top = max(float(np.max(lp)) for lp in logpost.values())
+        stats[v] = (Xt @ Xt, Yt @ Yt, Xt @ Yt, yt @ Xt, yt @ Yt, yt @ yt)
+
+    def posterior(ks, ls):
+        """Log posterior per variant on the grid k_a x L_bg x c (the least squares' RSS profile)."""
+        a_axis = slip_depth(ks[:, None, None] * cs[None, None, :], 1.0, area)   # [m per J]
+        b_axis = background_depth(1.0, ls, usable)[None, :, None]             # [m per km or per h]
+        out = {}
+        for v, (sxx, sYY, sxY, sxy, syY, syy) in stats.items():
+            rss = (syy + a_axis**2 * sxx + b_axis**2 * sYY + 2 * a_axis * sxy + 2 * b_axis * syY
+                   + 2 * a_axis * b_axis * sxY)
+            out[v] = -0.5 * dof * np.log(np.maximum(rss, 1e-300)) + logpc[None, None, :]
+        top = max(float(np.max(lp)) for lp in out.values())
+        joint = sum(np.exp(lp - top).sum(axis=2) for lp in out.values())
+        return out, top, joint / joint.sum()
+
+    axes = (_log_uniform_axis(*k_band, nk), _log_uniform_axis(*l_band, nl) if l_log else np.linspace(*l_band, nl))
+    logpost, top, joint = posterior(*axes)
+    # the band's ends bound the posterior: said from the whole band's grid
+    for name, axis, p, band, unit in (("k_a", axes[0], joint.sum(axis=1), k_band, "mm^3/J"),
+                                      ("L_bg", axes[1], joint.sum(axis=0), l_band, "")):
+        if p[0] > 2.0 / len(axis) or p[-1] > 2.0 / len(axis):
+            edge = "lower" if p[0] > p[-1] else "upper"
+            warnings.append(f"{name}: the posterior presses on the {edge} end of its band "
+                            f"[{band[0]:g}, {band[1]:g}] {unit}: the band, not the tread readings, bounds it")
+    # a posterior narrower than a few cells of the band's grid is resolved on a grid of its own (the cells
+    # with mass, one cell of margin): sampled on the band's grid, a 1 % wide L_bg posterior on 1.7 % cells
+    # gave an interval that missed the truth by a fraction of a cell
+    for _ in range(REFINE_PASSES):
+        new = (_refined(axes[0], joint.sum(axis=1), True, nk), _refined(axes[1], joint.sum(axis=0), l_log, nl))
+        if all(len(a) == len(b) and np.allclose(a, b) for a, b in zip(new, axes)):
+            break
+        axes = new
+        logpost, top, joint = posterior(*axes)
+    ks, ls = axes
     weights = {v: float(np.exp(lp - top).sum()) for v, lp in logpost.items()}
     total = sum(weights.values())
     weights = {v: w / total for v, w in weights.items()}
@@ -198,28 +225,19 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
     probs = np.concatenate([np.exp(logpost[v] - top).ravel() for v in variants])
     probs /= probs.sum()
     pick = rng.choice(len(probs), size=n_samples, p=probs)
-    vi, rest = np.divmod(pick, nk * nl * len(cs))
-    ki, rest = np.divmod(rest, nl * len(cs))
+    vi, rest = np.divmod(pick, len(ks) * len(ls) * len(cs))
+    ki, rest = np.divmod(rest, len(ls) * len(cs))
     li, ci = np.divmod(rest, len(cs))
-    dlog = (math.log(k_band[1]) - math.log(k_band[0])) / (nk - 1)
-    k = np.clip(np.exp(np.log(ks[ki]) + rng.uniform(-0.5, 0.5, n_samples) * dlog), *k_band)
-    if l_log:
-        dl = (math.log(l_band[1]) - math.log(l_band[0])) / (nl - 1)
-        L = np.clip(np.exp(np.log(ls[li]) + rng.uniform(-0.5, 0.5, n_samples) * dl), *l_band)
-    else:
-        dl = (l_band[1] - l_band[0]) / (nl - 1)
-        L = np.clip(ls[li] + rng.uniform(-0.5, 0.5, n_samples) * dl, *l_band)
+    k = _jitter(ks, ki, True, k_band, rng)
+    L = _jitter(ls, li, l_log, l_band, rng)
     samples = pd.DataFrame({"k_a": k, "L_bg": L, "c": cs[ci], "variant": pd.array([variants[i] for i in vi],
                                                                                    dtype="string")})
-    # ------------------------------------------------------------------------------------ marginals
-    joint = sum(np.exp(logpost[v] - top).sum(axis=2) for v in variants)
-    joint /= joint.sum()
-    pk, pl = joint.sum(axis=1), joint.sum(axis=0)
-    for name, axis, p, band, unit in (("k_a", ks, pk, k_band, "mm^3/J"), ("L_bg", ls, pl, l_band, "")):
-        if p[0] > 2.0 / len(axis) or p[-1] > 2.0 / len(axis):
-            edge = "lower" if p[0] > p[-1] else "upper"
-            warnings.append(f"{name}: the posterior presses on the {edge} end of its band "
-                            f"[{band[0]:g}, {band[1]:g}] {unit}: the band, not the tread readings, bounds it")
+    prior_width = 0.9 * math.log(k_band[1] / k_band[0])  # the 5-95 % width of the log-uniform prior
+    k05, k95 = np.percentile(samples["k_a"], [5, 95])
+    if separated and math.log(k95 / k05) > UNCONSTRAINED * prior_width:
+        warnings.append(f"k_a: the tread readings hardly constrain it (its 5-95 % interval {k05:.2g}..{k95:.2g} "
+                        f"mm^3/J spans {math.log(k95 / k05) / prior_width:.0%} of its prior band's): the slip wear "
+                        "is small against the readings' error, so the answer is the band's more than the data's")
     if not separated:
         warnings.append(f"the tread readings cannot separate k_a from the background wear (their exposures "
                         f"correlate at {corr:.3f}: one design or one duty cycle); only the line of k_a against "
@@ -234,6 +252,32 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
                "k_a_posterior": interval_stats(samples["k_a"]), "L_bg_posterior": interval_stats(samples["L_bg"]),
                "k_a_band": list(k_band), "L_bg_band": list(l_band), "c_std": c_std}
     return WearFit(samples, summary, {"k_a": ks, "L_bg": ls, "density": joint}, warnings)
+
+
+#: A k_a posterior whose 5-95 % interval spans more than this share of the prior's (in log) is said to be
+#: hardly constrained by the readings: they then move it by less than a factor of about 3 in each direction.
+UNCONSTRAINED = 0.5
+
+#: Passes of grid refinement around the posterior's mass (:func:`_refined`).
+REFINE_PASSES = 2
+
+
+def _refined(axis: np.ndarray, marginal: np.ndarray, log: bool, n: int) -> np.ndarray:
+    """An axis of ``n`` points over the cells that hold the posterior's mass (above 1e-12 of its peak), one
+    cell of margin each side; the axis as it is when the mass spreads over more than a third of it."""
+    held = np.flatnonzero(marginal > 1e-12 * marginal.max())
+    lo, hi = max(held[0] - 1, 0), min(held[-1] + 1, len(axis) - 1)
+    if hi - lo + 1 > len(axis) // 3:
+        return axis
+    return _log_uniform_axis(axis[lo], axis[hi], n) if log else np.linspace(axis[lo], axis[hi], n)
+
+
+def _jitter(axis: np.ndarray, index: np.ndarray, log: bool, band, rng) -> np.ndarray:
+    """Samples spread uniformly over their grid cells (in log for a log axis), inside the band."""
+    step = ((math.log(axis[-1]) - math.log(axis[0])) if log else (axis[-1] - axis[0])) / max(len(axis) - 1, 1)
+    u = rng.uniform(-0.5, 0.5, len(index)) * step
+    values = np.exp(np.log(axis[index]) + u) if log else axis[index] + u
+    return np.clip(values, band[0], band[1])
 
 
 def _rss_min(st) -> float:
