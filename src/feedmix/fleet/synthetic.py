@@ -58,15 +58,12 @@ class FleetTwin:
 
 
 def default_study_law() -> tuple[str, str]:
-    """Model and contact law of the default study: the bundled ``pipelines/default.toml``'s [study].
+    """Model and contact law of the default study: the one registry's (:class:`feedmix.settings.StudySettings`,
+    which the bundled ``pipelines/default.toml`` and a definition that leaves them out share)."""
+    from ..settings import StudySettings
 
-    The one place the twin's default physics comes from, so that it follows the
-    definition (and :data:`feedmix.config.STUDY_KEYS` when the definition is silent).
-    """
-    from ..config import bundled_definitions, load_config
-
-    study = load_config(bundled_definitions()["default"], ["sensors.logs=[]"], require_cycle=False).study
-    return study["model"], study["contact"]
+    st = StudySettings()
+    return st.model, st.contact
 
 
 def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float = 1.2e-4,

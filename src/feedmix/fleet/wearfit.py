@@ -235,11 +235,11 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
     prior_width = 0.9 * math.log(k_band[1] / k_band[0])  # the 5-95 % width of the log-uniform prior
     k05, k95 = np.percentile(samples["k_a"], [5, 95])
     if separated and math.log(k95 / k05) > UNCONSTRAINED * prior_width:
-        warnings.append(f"k_a: the tread readings hardly constrain it (its 5-95 % interval {k05:.2g}..{k95:.2g} "
+        warnings.append(f"{K_A_UNCONSTRAINED} (its 5-95 % interval {k05:.2g}..{k95:.2g} "
                         f"mm^3/J spans {math.log(k95 / k05) / prior_width:.0%} of its prior band's): the slip wear "
                         "is small against the readings' error, so the answer is the band's more than the data's")
     if not separated:
-        warnings.append(f"the tread readings cannot separate k_a from the background wear (their exposures "
+        warnings.append(f"{NOT_SEPARATED} from the background wear (their exposures "
                         f"correlate at {corr:.3f}: one design or one duty cycle); only the line of k_a against "
                         "L_bg is measured, and the interval is the band's, not the data's")
     rss_min = _rss_min(stats[best])
@@ -257,6 +257,10 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
 #: A k_a posterior whose 5-95 % interval spans more than this share of the prior's (in log) is said to be
 #: hardly constrained by the readings: they then move it by less than a factor of about 3 in each direction.
 UNCONSTRAINED = 0.5
+
+#: How the fit's warnings that leave k_a open begin (the report keys on them).
+K_A_UNCONSTRAINED = "k_a: the tread readings hardly constrain it"
+NOT_SEPARATED = "the tread readings cannot separate k_a"
 
 #: Passes of grid refinement around the posterior's mass (:func:`_refined`).
 REFINE_PASSES = 2

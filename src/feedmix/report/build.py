@@ -24,6 +24,7 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import FeedmixError
+from ..fleet.wearfit import K_A_UNCONSTRAINED, NOT_SEPARATED
 from . import figures as fg
 from . import fleet as fleet_report
 from . import html as html_render
@@ -161,6 +162,10 @@ class _Figures:
 
 # ---------------------------------------------------------------------------------------------- sections
 
+#: Beginnings of the fleet fit's warnings that say the readings leave k_a open.
+K_A_NOT_FIXED = (K_A_UNCONSTRAINED, NOT_SEPARATED)
+
+
 def design_roles(run: Run) -> dict:
     """``{design name: "baseline" | "improved"}`` of the run's comparison."""
     c = run.wear_summary.get("comparison", {})
@@ -228,11 +233,19 @@ def headline_section(run: Run, fig: _Figures) -> Section:
     ]
     if run.fleet_summary:
         top = fleet_report.ladder(g, run.fleet_summary)[-1]
+        said = list(run.fleet_summary.get("warnings") or [])
+        k_free = any(w.startswith(K_A_NOT_FIXED) for w in said)
         blocks.append(Para(f"**Field evidence.** With {top[0][2:]} of {run.fleet_summary['machines']} machines the "
                            f"fleet's gain is {pct(top[1]['median'])} ({pct(top[1]['p05'])} to {pct(top[1]['p95'])}), "
                            f"against {pct(g['median'])} ({pct(g['p05'])} to {pct(g['p95'])}) from the model and "
-                           "assumptions alone: the measurements, not the assumed abradability, set this answer "
-                           "(section 'Field evidence: the fleet').", "note"))
+                           "assumptions alone: "
+                           + ("the measured slip energies set this answer, not the readings: they do not fix the "
+                              "abradability k_a (below)" if k_free else
+                              "the measurements, not the assumed abradability, set this answer")
+                           + " (section 'Field evidence: the fleet').", "note"))
+        if said:  # the fit's own doubts, next to its number
+            blocks.append(Para("**The fleet fit warns:** " + " ".join(f"{w}." if not w.endswith(".") else w
+                                                                       for w in said), "warning"))
     if inside:
         blocks.append(Para("The paper's band lies inside the 5-95 % interval: the claim is consistent with the model, "
                            "but so are gains several times smaller or larger. The model does not confirm the "
