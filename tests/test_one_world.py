@@ -94,16 +94,23 @@ def test_a_shadowed_override_is_said_in_one_line(tmp_path):
 
 
 @pytest.mark.slow
-def test_feedmix_wear_and_the_python_api_give_the_same_answer(tmp_path, default_gain):
-    res = CliRunner().invoke(main, ["wear", "--config", DEFAULT, *[a for s in FEW for a in ("-S", s)], "-q",
-                                    "--jobs", "1", "--out", str(tmp_path / "run")])
-    assert res.exit_code == 0, res.output
-    summary = json.loads((tmp_path / "run" / "wear_summary.json").read_text())
-    assert summary["comparison"]["gain"] == pytest.approx(default_gain, rel=1e-12)
-    assert summary["comparison"]["contact"] == StudySettings().contact
-    study = Study.from_config(load_config(DEFAULT, FEW), with_bands=True)
-    gains = study.monte_carlo(n=6, seed=4, jobs=1).samples["gain"].to_numpy()
-    gain_summary = json.loads((tmp_path / "run" / "gain_summary.json").read_text())
+def test_feedmix_wear_pipeline_run_and_the_python_api_give_the_same_answer(tmp_path, default_gain):
     import numpy as np
 
-    assert gain_summary["median"] == pytest.approx(float(np.median(gains)), rel=1e-12)
+    study = Study.from_config(load_config(DEFAULT, FEW), with_bands=True)
+    median = float(np.median(study.monte_carlo(n=6, seed=4, jobs=1).samples["gain"].to_numpy()))
+    sets = [a for s in FEW for a in ("-S", s)]
+    runs = {"wear": ["wear", "--config", DEFAULT, *sets, "-q", "--jobs", "1", "--out", str(tmp_path / "wear")],
+            # the whole pipeline, cut down: a 2 x 2 gain map, no field log
+            "pipeline": ["pipeline", "run", "--config", DEFAULT, *sets, "-S", "study.gain_map_points=2",
+                         "-S", "sensors.logs=[]", "-q", "--jobs", "1", "--out", str(tmp_path / "pipeline")]}
+    for name, args in runs.items():
+        res = CliRunner().invoke(main, args)
+        assert res.exit_code == 0, (name, res.output)
+        summary = json.loads((tmp_path / name / "wear_summary.json").read_text())
+        assert summary["comparison"]["gain"] == pytest.approx(default_gain, rel=1e-12), name
+        assert summary["comparison"]["contact"] == StudySettings().contact
+        gain_summary = json.loads((tmp_path / name / "gain_summary.json").read_text())
+        assert gain_summary["median"] == pytest.approx(median, rel=1e-12), name
+    contact = json.loads((tmp_path / "pipeline" / "contact_summary.json").read_text())
+    assert contact["laws"][StudySettings().contact]["gain"] == pytest.approx(default_gain, rel=1e-12)

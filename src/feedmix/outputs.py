@@ -419,14 +419,15 @@ def check(name: str, data: dict) -> list[str]:
     for parts in present:
         if doc.key(parts) is None and not _opaque(doc, parts):
             problems.append(f"{name}: key {_shown(parts)!r} is not declared in feedmix.outputs")
-    for k in doc.keys:  # an object's always-written keys, where the object is there
+    for k in doc.keys:  # an object's always-written keys, at any depth, where the object is there
         parts = k.parts
-        if k.when or len(parts) != 2 or _wild(parts[1]) or _wild(parts[0]) or parts[1] == "[]":
+        if k.when or len(parts) < 2 or any(_wild(p) or p == "[]" for p in parts):
             continue
-        parent = data.get(parts[0])
-        parent_key = doc.key(parts[0])
+        parent, parent_key = data, doc.key(parts[:-1])
+        for p in parts[:-1]:
+            parent = parent.get(p) if isinstance(parent, dict) else None
         if isinstance(parent, dict) and parent_key is not None and parent_key.type.startswith("object") \
-                and parts[1] not in parent:
+                and parts[-1] not in parent:
             problems.append(f"{name}: missing key {k.path!r}")
     return problems
 
