@@ -51,8 +51,9 @@ from feedmix.params import MixerParams  # noqa: E402
 
 def _fuse_command(log_path: Path, out: Path) -> tuple[float, float, int, float]:
     """Wall time [s], peak RSS [MiB], exit code and filter-smoother time [s] of one `feedmix fuse` subprocess."""
+    # the benchmark's log is the sine law's (synthetic_log's default): fused with it, as the reference pass is
     cmd = [sys.executable, "-m", "feedmix.cli", "fuse", str(log_path), "--design", "baseline",
-           "--sensor-height", "0.5", "--out", str(out)]
+           "--sensor-height", "0.5", "--contact", "sine", "--out", str(out)]
     t0 = time.perf_counter()
     # a fresh child per run: ru_maxrss of RUSAGE_CHILDREN is the largest child so far, so run each in a
     # wrapper that reports its own child's peak

@@ -29,7 +29,8 @@ def _run(tmp_path, df, *args):
     path = tmp_path / "log.parquet"
     write_parquet(df, path, {"t": "s"}, {})
     out = tmp_path / "out"
-    res = CliRunner().invoke(main, ["fuse", str(path), "--out", str(out), *args])
+    # the log is the sine law's (synthetic_log's default), the command's default the study's tyre law
+    res = CliRunner().invoke(main, ["fuse", str(path), "--out", str(out), "--contact", "sine", *args])
     return res, out
 
 

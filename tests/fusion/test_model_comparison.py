@@ -73,7 +73,7 @@ def test_calibration_not_identified_is_not_applied(case, tmp_path):
     write_parquet(log, path, {"t": "s", "acc_lat": "m s^-2"})
     out = tmp_path / "out"
     run = CliRunner().invoke(main, ["fuse", str(path), "--design", "two-way", "--sensor-height", "0.5", "--calibrate",
-                                    "--out", str(out)])
+                                    "--contact", settings.contact, "--out", str(out)])
     assert run.exit_code == 1, run.output
     assert "feedmix: warning: the likelihood fit of C2 and f is not identified" in run.output
     assert f"uses the configured C2 = {p.C2:.6g} N/m and f = {p.f:.6g}" in run.output
