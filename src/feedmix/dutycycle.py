@@ -158,9 +158,8 @@ class DutyCycle:
         def scale(name):
             old = getattr(params, name)
             return values.get(name, old) / old if old else 1.0
-        f = values.get("f") if "f" in values and params.f == 0 else None
-        return self.scaled(mass_scale=scale("m"), omega_scale=scale("omega"), f=f,
-                           f_scale=scale("f") if f is None else 1.0)
+        f = values.get("f") if "f" in values and params.f == 0 else None  # nothing to scale from 0
+        return self.scaled(mass_scale=scale("m"), omega_scale=scale("omega"), f=f, f_scale=scale("f"))
 
 
 def phase_params(params: MixerParams, phase: Phase, mass: float, cycle: DutyCycle) -> MixerParams:

@@ -97,10 +97,6 @@ class StudySettings:
         """The settings as a plain dictionary (lists copied)."""
         return {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in dataclasses.asdict(self).items()}
 
-    def replace(self, **changes) -> "StudySettings":
-        """A copy with settings changed (types checked as in :meth:`from_table`)."""
-        return StudySettings.from_table({**self.to_dict(), **changes})
-
     @classmethod
     def from_table(cls, table: dict, where: str = "config") -> "StudySettings":
         """Validate the types of a ``[study]`` table; unknown keys and wrong types name the key."""
