@@ -8,6 +8,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 # small Monte Carlo and short example series: the wiring is tested here, the numbers elsewhere
 SMALL = ["study.monte_carlo_samples=16", "study.timeseries_seconds=4.0",
+         # a 2 x 2 gain map: the contact stage's wiring, not its 81 days (tests/test_study.py has the numbers)
+         "study.gain_map_points=2",
          # the calibration path: the default itself names no tread readings
          'calibration.tread_csv="../data/tread_depths_example.csv"']
 
