@@ -10,6 +10,8 @@ ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["study.monte_carlo_samples=16", "study.timeseries_seconds=4.0",
          # a 2 x 2 gain map: the contact stage's wiring, not its 81 days (tests/test_study.py has the numbers)
          "study.gain_map_points=2",
+         # the fusion's model-form and parameter variants cost 3/4 of a fused log (8 of 10 s): tests/fusion has them
+         "fusion.model_uncertainty=false",
          # the calibration path: the default itself names no tread readings
          'calibration.tread_csv="../data/tread_depths_example.csv"']
 
