@@ -135,7 +135,25 @@ comparison.duration_spread | float | 1 | relative spread of the phase durations 
 comparison.angular_frequency | float | rad s^-1 | free angular mode sqrt(C_K / I2) of the paper's model
 comparison.radius_ratio | float | 1 | net unbalance radius improved / baseline
 calibration | object? | | k_a fitted to tread readings (feedmix.calibration.Calibration.to_dict); null without calibration.tread_csv
-calibration.<field> | any | | the fit's fields (k_a [mm^3 J^-1], k_a_std, n, slope [m h^-1], ...): docs/model.md, section 11 | with a calibration
+calibration.k_a | float | mm^3 J^-1 | fitted abradability | with a calibration
+calibration.k_a_std | float | mm^3 J^-1 | its standard error (1 sigma, statistical) | with a calibration
+calibration.slope | float | m h^-1 | fitted tread wear rate | with a calibration
+calibration.slope_std | float | m h^-1 | its standard error | with a calibration
+calibration.intercepts | map | m | fitted new depth per tyre label | with a calibration
+calibration.intercepts.<tyre> | float | m | one tyre's | with a calibration
+calibration.residual_std | float | m | residual standard deviation of the readings | with a calibration
+calibration.dk_a_dL_bg | float | mm^3 J^-1 h^-1 | change of k_a per hour of background life held | with a calibration
+calibration.n | int | | readings fitted | with a calibration
+calibration.L_bg_hours | float | h | the background life held, per operating hour | with a calibration
+calibration.contact | str | | contact law the fit is under | with a calibration
+calibration.background | str | | background mode of the fit | with a calibration
+calibration.k_a_by_law | map | mm^3 J^-1 | k_a refitted under each compared law | with a calibration
+calibration.k_a_by_law.<law> | float | mm^3 J^-1 | under that law | with a calibration
+calibration.law_spread | float | mm^3 J^-1 | largest minus smallest of k_a_by_law | with a calibration
+calibration.law_spread_exceeds_sigma | bool | | the spread exceeds k_a_std (a warning says so) | with a calibration
+calibration.k_a_band | list? | mm^3 J^-1 | the study band of k_a | with a calibration
+calibration.outside_band | bool | | the fitted k_a lies outside its study band (a warning says so) | with a calibration
+calibration.warnings | list | | the fit's warnings | with a calibration
 calibration_design | str? | | design the tread readings were taken on
 gain_calibrated | float? | 1 | G with the fitted k_a (null without a calibration, or a negative k_a)
 calibration_source | object? | | file (name of the tread CSV) and example (true for an invented example file)
@@ -143,6 +161,7 @@ calibration_source.file | str | | name of the tread CSV | with a calibration
 calibration_source.example | bool | | the file says it is an invented example | with a calibration
 calibration_comparison | object? | | the comparison with the fitted k_a (the keys of comparison)
 calibration_comparison.<field> | any | | as comparison | with a calibration
+calibration_comparison.k_a_for_claim.<gain> | float | mm^3 J^-1 | as comparison | with a calibration
 params | object | | the parameter values used
 params.mixer | map | | every mixer parameter by name (feedmix.params.MixerParams, SI units; docs/model.md section 13)
 params.wear | map | | every wear parameter by name (feedmix.wear.WearParams; k_a in mm^3 J^-1)
