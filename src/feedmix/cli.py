@@ -93,7 +93,7 @@ def _definition(config, sets, require_cycle: bool = True):
     from .config import find_definition, load_config
 
     cfg = load_config(find_definition(config), sets, require_cycle)
-    if require_cycle:  # the notes are about the duty cycle, which only these commands use
+    if require_cycle:  # what it says is about the duty cycle, which only these commands use
         _say_notes(cfg)
     return cfg
 
