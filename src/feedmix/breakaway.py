@@ -34,115 +34,14 @@ from scipy.optimize import brentq
 
 from . import dynamics as dyn
 from .designs import Design, get_design, net_unbalance
+from .demand import demand_closed_form, demand_ratio, lateral_demand, tyre_impedance  # noqa: F401 (public here)
 from .dutycycle import DutyCycle, phase_params
-from .params import MixerParams, friction_limit, tyre_stiffnesses, wheel_load
+from .params import MixerParams, friction_limit, wheel_load
 from .simulate import periodic_orbit, tyre_force
 
 #: A tyre counts as sliding in a simulated steady state when its peak force reaches mu N to this
 #: relative tolerance (the brush patch reaches mu N exactly, in a finite displacement, when it slides).
 SLIDING_TOLERANCE = 1e-6
-
-
-def tyre_impedance(params: MixerParams, omega: float, V: float | None = None) -> complex:
-    """Complex lateral stiffness of the linear tyre, force over hub displacement [N m^-1].
-
-    Standstill (V = 0), patch stuck: ``k + i omega c``.  Rolling at V > 0, the patch
-    slipping at ``V F / C_alpha`` (the brush model's linear range): the spring-damper in
-    series with the cornering slip, ``z / (1 + z V / (i omega C_alpha))`` with
-    ``z = k + i omega c`` (the relaxation-length model, Pacejka 2012, ch. 7).
-
-    Parameters
-    ----------
-    params : MixerParams
-        Tyre parameters and wheel load.
-    omega : float
-        Angular frequency [rad s^-1], > 0.
-    V : float, optional
-        Forward speed [m s^-1]; ``params.V`` when omitted.
-
-    Examples
-    --------
-    >>> z = tyre_impedance(MixerParams(), 3.14, V=0.0)
-    >>> round(z.real / 1e3), round(z.imag / 1e3)
-    (637, 63)
-    """
-    st = tyre_stiffnesses(params)
-    V = params.V if V is None else V
-    z = st["k"] + 1j * omega * st["damping"]
-    if V > 0:
-        z = z / (1.0 + z * V / (1j * omega * st["C_alpha"]))
-    return complex(z)
-
-
-def demand_closed_form(params: MixerParams, design: Design | str, V: float | None = None) -> float:
-    """Peak lateral force per tyre [N] below breakaway, ``paper`` model, in closed form.
-
-    Eq. (6) with the linear tyre ``F = z x`` (:func:`tyre_impedance`) in place of the
-    friction, both wheels alike (x1 = x3 = X1 e^{i omega t}, x2 = X2 e^{i omega t}):
-
-        (C1 + C2 + z - m1 omega^2) X1 = C2 X2
-        (2 C2 - m2 omega^2) X2 - 2 C2 X1 = F0,     F0 = m omega^2 R_net
-
-    so ``X2 = F0 / (2 C2 - m2 omega^2 - 2 C2^2 / a)`` with ``a = C1 + C2 + z - m1 omega^2``,
-    and the demand is ``D = |z X1| = |z C2 X2 / a|``.  The angle equation is
-    decoupled and does not enter.
-
-    Parameters
-    ----------
-    params : MixerParams
-    design : Design or str
-    V : float, optional
-        Forward speed [m s^-1]; ``params.V`` when omitted.
-    """
-    design = get_design(design) if isinstance(design, str) else design
-    r_net, _ = net_unbalance(design)
-    w = params.omega
-    if w <= 0 or params.m * r_net <= 0:
-        return 0.0
-    z = tyre_impedance(params, w, V)
-    a = params.C1 + params.C2 + z - params.m1 * w**2
-    x2 = params.m * w**2 * r_net / (2 * params.C2 - params.m2 * w**2 - 2 * params.C2**2 / a)
-    return float(abs(z * params.C2 * x2 / a))
-
-
-def lateral_demand(params: MixerParams, design: Design | str, model: str = "paper",
-                   V: float | None = None) -> np.ndarray:
-    """Peak lateral force of tyres 1 and 3 [N] below breakaway, any model (linear solve).
-
-    The steady harmonic response of the equations with the ``tyre`` law linearised
-    at rest (:func:`feedmix.dynamics.harmonic_response`: patches stuck at standstill,
-    linear cornering slip when rolling); the tyre force is
-    ``F = k' (x - p) + c' v`` with the law's slopes at rest (k', c' =
-    :meth:`~feedmix.dynamics.ContactLaw.stiffness`, :meth:`~feedmix.dynamics.ContactLaw.damping`).
-    For ``coupled`` this linearises sin(phi) (0.5 % at phi = 0.18 rad).  NaN at an
-    undamped resonance.
-
-    Parameters
-    ----------
-    params : MixerParams
-    design : Design or str
-    model : str
-        ``paper`` or ``coupled`` (``paper-eq7`` has a forcing outside the unbalance).
-    V : float, optional
-        Forward speed [m s^-1]; ``params.V`` when omitted.
-    """
-    design = get_design(design) if isinstance(design, str) else design
-    p = params if V is None else params.replace(V=V)
-    r_net, phase = net_unbalance(design)
-    if p.omega <= 0 or p.m * r_net <= 0:
-        return np.zeros(2)
-    packed = dyn.pack(p, r_net, phase, model, "tyre")
-    y = dyn.harmonic_response(packed)
-    law = dyn.ContactLaw.from_params(p, "tyre")
-    # dynamic-state positions: x1 0, x3 2, v1 4, v3 6, p1 8, p3 9
-    force = [law.stiffness() * (y[ix] - y[ip]) + law.damping() * y[iv] for ix, iv, ip in ((0, 4, 8), (2, 6, 9))]
-    return np.abs(np.asarray(force))
-
-
-def _ratio(params, design, model, V=None) -> float:
-    fk = friction_limit(params)
-    d = float(np.max(lateral_demand(params, design, model, V)))
-    return d / fk if fk > 0 else math.inf
 
 
 def breakaway_friction(params: MixerParams, design: Design | str, model: str = "paper",
@@ -175,7 +74,7 @@ def _first_crossing(fun, lo, hi, n=200):
 def breakaway_speed(params: MixerParams, design: Design | str, model: str = "paper", V: float | None = None,
                     omega_max: float = 20.0) -> float:
     """Lowest auger speed at which the tyres break loose, D(omega) = mu N [rad s^-1]; NaN below ``omega_max``."""
-    return _first_crossing(lambda w: _ratio(params.replace(omega=w), design, model, V), 1e-3, omega_max)
+    return _first_crossing(lambda w: demand_ratio(params.replace(omega=w), design, model, V), 1e-3, omega_max)
 
 
 def breakaway_mass(params: MixerParams, design: Design | str, model: str = "paper", V: float | None = None,
@@ -192,7 +91,7 @@ def breakaway_mass(params: MixerParams, design: Design | str, model: str = "pape
 
     def at(m):
         m2 = m2_empty + m if hopper_includes_mixture else params.m2
-        return _ratio(params.replace(m=m, m2=m2), design, model, V) if m2 > 0 else math.nan
+        return demand_ratio(params.replace(m=m, m2=m2), design, model, V) if m2 > 0 else math.nan
 
     return _first_crossing(at, lo, m_max)
 

@@ -22,8 +22,12 @@ Two ways to get a day's slip energy (:func:`day_slip_energy`):
     constant parameters is its periodic steady state times its duration,
     and a slow mass ramp is quasi-static: the mean power of the steady
     states at Gauss-Legendre nodes of the mass, averaged with their
-    weights.  Transients at phase changes are neglected; a test checks the
-    day against ``transient`` to 0.5 %.
+    weights.  A law with a friction limit (the ``tyre`` law) changes regime
+    within a ramp where the tyres break loose (:mod:`feedmix.demand`): the
+    ramp is split there, and the pieces next to a change are bisected until
+    their mean agrees with its halves' (:data:`RAMP_TOL`).  Transients at
+    phase changes are neglected; a test checks the day against ``transient``
+    to 0.5 %, and G across the friction and auger-speed bands to 1 %.
 ``transient``
     The full integration of every phase in order, with the state carried
     over (the ``tyre`` law's patch positions too), mass ramps integrated as
@@ -46,8 +50,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import brentq
 
 from . import dynamics as dyn
+from .demand import demand_ratio
 from .designs import Design, name_problem
 from .errors import FeedmixError, ParameterError, SimulationError
 from .laws import DEFAULT_LAW, get_law, orbit_settings
@@ -177,19 +183,121 @@ def phase_contact(contact: str, phase: Phase) -> str:
     return get_law(contact).of_phase(phase)
 
 
+#: Gauss-Legendre nodes per piece of a mass ramp (exact for a power polynomial of degree 5 in the mass).
+RAMP_NODES = 3
+#: Where the tyres slide on a ramp, a piece is bisected until the mean power of its halves agrees with its
+#: own to this tolerance, relative to the ramp's mean and weighted by the piece's share of the ramp [-]
+#: (per wheel; with :data:`RAMP_DEPTH` it keeps G within 1 % of the transient day across the friction and
+#: auger-speed bands, tests/test_dutycycle.py and tests/benchmarks/bench_tyre.py).
+RAMP_TOL = 1e-3
+#: Deepest bisection of a piece (1/32 of the piece and less).
+RAMP_DEPTH = 5
+#: Points of the scan for regime changes along a ramp (then Brent's method on each sign change).
+RAMP_SCAN = 8
+
+
+def _demand_scan(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str,
+                 lo: float, hi: float):
+    """The excess demand D / (mu N) - 1 at :data:`RAMP_SCAN` + 1 masses of [lo, hi] (one mass when equal),
+    +inf at an undamped resonance, and the function itself."""
+    def excess(m):
+        r = demand_ratio(phase_params(params, phase, float(m), cycle), design, model)
+        return r - 1.0 if math.isfinite(r) else math.inf
+
+    xs = np.linspace(lo, hi, RAMP_SCAN + 1) if hi > lo else np.array([lo])
+    return xs, [excess(m) for m in xs], excess
+
+
+def regime_changes(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str,
+                   lo: float, hi: float) -> tuple[list, bool]:
+    """Mixture masses in (lo, hi) [kg] where the tyres of a ramped phase break loose or stick again,
+    and whether they slide anywhere on the ramp.
+
+    Where the linear demand on the worse tyre reaches its friction limit, D / (mu N) = 1
+    (:func:`feedmix.demand.demand_ratio`; exact for the ``tyre`` law, linear below the limit):
+    a scan of :data:`RAMP_SCAN` intervals, then Brent's method on each sign change.  No change
+    (and sliding, so the ramp is refined) for a model the linear demand does not cover.
+    """
+    try:
+        xs, vals, excess = _demand_scan(params, phase, cycle, design, model, lo, hi)
+    except (ParameterError, ValueError, KeyError, np.linalg.LinAlgError):
+        return [], True
+    out = []
+    for a, b, fa, fb in zip(xs[:-1], xs[1:], vals[:-1], vals[1:]):
+        if (fa < 0) != (fb < 0):
+            if math.isinf(fa) or math.isinf(fb):  # an undamped resonance: change at the scan point
+                out.append(float(a if math.isinf(fa) else b))
+            else:
+                out.append(float(brentq(excess, a, b, xtol=1e-9 * max(hi - lo, 1.0))))
+    return out, bool(max(vals) >= 0)
+
+
+def standing_demand_ratio(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper") -> float:
+    """The largest demand over friction limit, D / (mu N) [-], of the standing tyres over the day.
+
+    Over the phases that stand (V = 0) with the auger on, each over its mass ramp
+    (:data:`RAMP_SCAN` + 1 masses; the linear demand of :mod:`feedmix.demand`, exact below
+    breakaway for the ``tyre`` law): at 1 and above the standing tyres break loose somewhere
+    in the day (the sliding regime), below it they stick throughout.  0 for a day that never
+    stands with the auger on; NaN for a model the linear demand does not cover.
+    """
+    worst = 0.0
+    for ph in cycle.phases:
+        if ph.V > 0.0 or ph.omega == 0.0 or max(ph.mass_start, ph.mass_end) == 0.0:
+            continue
+        lo, hi = sorted((ph.mass_start, ph.mass_end))
+        try:
+            _, vals, _ = _demand_scan(params, ph, cycle, design, model, lo, hi)
+        except (ParameterError, ValueError, KeyError, np.linalg.LinAlgError):
+            return math.nan
+        worst = max(worst, 1.0 + max(vals))
+    return worst
+
+
+def _ramp_mean(node, lo: float, hi: float, breaks, x, w, refine: bool) -> np.ndarray:
+    """Mean of ``node(m)`` over the mass ramp [lo, hi].
+
+    Gauss-Legendre on the pieces between regime changes; with ``refine``, a piece is bisected while
+    its halves' mean leaves its own by more than :data:`RAMP_TOL` of the ramp's mean, weighted by the
+    piece's share of the ramp (at most :data:`RAMP_DEPTH` times), so the effort goes where the power
+    changes fast and matters (a steep rise to gross sliding), not to the stuck part of the ramp.
+    """
+    def gauss(a, b):
+        return sum(wt / 2 * node(a + (b - a) * (xi + 1) / 2) for xi, wt in zip(x, w))
+
+    edges = [lo, *breaks, hi]
+    pieces = [(a, b, gauss(a, b)) for a, b in zip(edges[:-1], edges[1:])]
+    total = sum((b - a) / (hi - lo) * v for a, b, v in pieces)
+    if not refine:
+        return total
+    floor = RAMP_TOL * np.maximum(np.abs(total), 1e-300)
+
+    def refined(a, b, whole, depth):
+        mid = (a + b) / 2
+        left, right = gauss(a, mid), gauss(mid, b)
+        halves = (left + right) / 2
+        if depth <= 1 or np.all((b - a) / (hi - lo) * np.abs(halves - whole) <= floor):
+            return halves
+        return (refined(a, mid, left, depth - 1) + refined(mid, b, right, depth - 1)) / 2
+
+    return sum((b - a) / (hi - lo) * refined(a, b, v, RAMP_DEPTH) for a, b, v in pieces)
+
+
 def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper",
                      contact: str = DEFAULT_LAW, exponent: float = 1.0, p_ref: float = 1000.0,
-                     nodes: int = 3, fallback: bool | None = None, notes: list | None = None) -> np.ndarray:
+                     nodes: int = RAMP_NODES, fallback: bool | None = None, notes: list | None = None) -> np.ndarray:
     """Steady-state mean of ``p_ref (P / p_ref)^n`` per phase and wheel [W], shape (n_phases, 2).
 
-    A ramped phase averages the steady states at ``nodes`` Gauss-Legendre
-    nodes of its mass ramp (exact for a power polynomial of degree
-    2 nodes - 1 in the mass; the sine-law power is close to m^2).
+    A ramped phase averages the steady states over its mass ramp, quasi-statically:
+    ``nodes`` Gauss-Legendre nodes on each piece between the masses where the tyres break
+    loose (:func:`regime_changes`, for a law with a friction limit), the pieces next to such
+    a change bisected until they agree with their halves (:data:`RAMP_TOL`).  Where nothing
+    changes regime this is the plain Gauss-Legendre mean (the sine-law power is close to m^2).
 
     Parameters
     ----------
     params, design, cycle, model, contact, exponent, p_ref, nodes
-        As in :func:`day_slip_energy`; ``nodes`` Gauss-Legendre nodes per mass ramp.
+        As in :func:`day_slip_energy`; ``nodes`` Gauss-Legendre nodes per piece of a mass ramp.
     fallback : bool, optional
         Where a phase (node) has no periodic steady state, integrate it from rest over
         the phase's duration (:func:`transient_phase_power`) instead of raising
@@ -206,23 +314,30 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
     for i, ph in enumerate(cycle.phases):
         if ph.omega == 0.0 or (ph.mass_start == 0.0 and ph.mass_end == 0.0):
             continue
-        # nodes from the sorted ends, so a ramp up and a ramp down share their nodes (and cache entries)
-        lo, hi = sorted((ph.mass_start, ph.mass_end))
-        masses, weights = (lo + (hi - lo) * (x + 1) / 2, w / 2) if ph.ramped else ([lo], [1.0])
         law = phase_contact(contact, ph)
-        for m, wt in zip(masses, weights):
+
+        def node(m, ph=ph, law=law):
             pp = phase_params(params, ph, float(m), cycle)
             if not (get_law(law).needs_speed or get_law(law).stateful):  # V only enters the rolling and tyre laws
                 pp = pp.replace(V=params.V)
             try:
-                out[i] += wt * steady_power(pp, design, model, law, exponent, p_ref)
+                return steady_power(pp, design, model, law, exponent, p_ref)
             except SimulationError as exc:
                 if not fallback:
                     raise
-                out[i] += wt * transient_phase_power(pp, design, model, law, ph.duration, exponent, p_ref)
                 if notes is not None:
                     notes.append(f"phase {ph.name!r} (mixture {m:.0f} kg): {exc}; integrated over the phase "
                                  f"({ph.duration:g} s from rest) instead")
+                return transient_phase_power(pp, design, model, law, ph.duration, exponent, p_ref)
+
+        # from the sorted ends, so a ramp up and a ramp down share their nodes (and cache entries)
+        lo, hi = sorted((ph.mass_start, ph.mass_end))
+        if not ph.ramped:
+            out[i] = node(lo)
+            continue
+        breaks, slides = regime_changes(params, ph, cycle, design, model, lo, hi) if get_law(law).breakaway \
+            else ([], False)
+        out[i] = _ramp_mean(node, lo, hi, breaks, x, w, refine=slides)
     return out
 
 

@@ -79,6 +79,10 @@ class ContactModel:
     map_as : str
         The law of the study's gain map: a law without a standstill steady state would
         integrate every standing phase of every grid day, so its map is of the ``tyre`` law.
+    breakaway : bool
+        The law is linear below a friction limit (the ``tyre`` law: patch stuck, or the linear
+        cornering slip when rolling), so its regime changes exactly where the linear demand reaches
+        mu N (:func:`feedmix.demand.demand_ratio`); the fast day splits mass ramps there.
     varied : tuple of str
         The law's own mixer parameters that the uncertainty study varies (the ``tyre`` law's
         cornering coefficient, relaxation length, contact half length and damping).
@@ -95,6 +99,7 @@ class ContactModel:
     orbit_tol: float = DEFAULT_ORBIT_TOL
     fused_as: str = ""
     map_as: str = ""
+    breakaway: bool = False
     #: Mixer parameters of the law the uncertainty study varies over their bands (:mod:`feedmix.bands`).
     varied: tuple = ()
 
@@ -125,7 +130,7 @@ LAWS: dict[str, ContactModel] = {law.name: law for law in (
          map_as="rolling"),
     _law("coulomb", "coulomb: regularised sign law", standstill_orbit=False, fused_as="coulomb", map_as="tyre"),
     _law("tyre", "tyre: carcass spring-damper and brush patch with relaxation length", stateful=True,
-         orbit_max_step=2.5e-3, orbit_tol=1e-6, fused_as="tyre", map_as="tyre",
+         orbit_max_step=2.5e-3, orbit_tol=1e-6, fused_as="tyre", map_as="tyre", breakaway=True,
          varied=("tyre_cornering_coefficient", "tyre_relaxation_length", "tyre_contact_half_length",
                  "tyre_damping")),
     _law("physical", "physical: rolling tanh law when driving, regularised Coulomb standing", standing="coulomb",

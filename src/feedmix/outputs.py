@@ -193,6 +193,16 @@ claim_overlaps_interval | bool | | the claim and [p05, p95] overlap
 fraction_in_claim | float | 1 | share of the samples with G inside the claim
 max | float | 1 | largest G sampled | when a sample has a result
 min | float | 1 | smallest G sampled | when a sample has a result
+regimes | object | | the friction regimes of the standing tyres (feedmix.study.regimes) | when the samples have standing_demand columns
+regimes.p_slide | map | | per design role, share of the samples whose standing tyres break loose | when the samples have standing_demand columns
+regimes.p_slide.<role> | float? | 1 | baseline or improved | when the samples have standing_demand columns
+regimes.stick | object | | G over the samples where the baseline's standing tyres stick: n, median, p05, p95 | when the samples have standing_demand columns
+regimes.stick.<stat> | float? | 1 | one of them (n: a count) | when the samples have standing_demand columns
+regimes.slide | object | | G over the samples where they slide: n, median, p05, p95 | when the samples have standing_demand columns
+regimes.slide.<stat> | float? | 1 | one of them (n: a count) | when the samples have standing_demand columns
+regimes.supported | str | | the regime the friction band supports: stick, slide or undecided | when the samples have standing_demand columns
+regimes.basis | str | | what the verdict rests on (friction band) | when the samples have standing_demand columns
+regimes.decided_at | float | 1 | the band decides when at most this share of its samples lies in the other regime | when the samples have standing_demand columns
 largest_swing | object | | the parameter that moves G most (one-at-a-time sensitivity)
 largest_swing.parameter | str | | its key path (mixer.omega, wear.k_a, duration.<phase>)
 largest_swing.gain_low | float | 1 | G at the low end of its band

@@ -46,7 +46,8 @@ import pandas as pd
 from . import wear as wm
 from .bands import DURATION_SPREAD  # relative spread of each phase duration (assumed: +-30 %)
 from .designs import DESIGNS, Design, get_design, net_unbalance
-from .dutycycle import DayResult, DutyCycle, day_slip_energy, phase_contact, phase_mean_power, phase_params
+from .dutycycle import (DayResult, DutyCycle, day_slip_energy, phase_contact, phase_mean_power, phase_params,
+                        standing_demand_ratio)
 from .errors import SimulationError
 from .laws import PAPER_LAW, get_law
 from .params import MixerParams
@@ -84,7 +85,11 @@ UNITS = {
     "phase_slip_power": "W", "max_wheel_asymmetry": "m",
     "contact": "", "study_law": "", "warnings": "", "slip_energy_baseline": "J", "slip_energy_improved": "J",
     "standstill_share": "1", "f_breakaway": "1",
+    "standing_demand_baseline": "1", "standing_demand_improved": "1",
 }
+
+#: The roles of the two designs compared, as the Monte Carlo's columns name them.
+ROLES = ("baseline", "improved")
 
 
 def units_for(df: pd.DataFrame) -> dict:
@@ -588,6 +593,9 @@ class Study:
         p = p.replace(**{k[6:]: v for k, v in row.items() if k.startswith("mixer_") and k[6:] not in PHASE_VALUES})
         dur = np.array([d * ph.repeats for d, ph in zip(durations, self.cycle.phases)])
         op_s = float(dur.sum())
+        # the regime of the sample: do the standing tyres of each design break loose (D / mu N >= 1)?
+        regime = {f"standing_demand_{role}": standing_demand_ratio(p, d, c, self.model)
+                  for role, d in zip(ROLES, self.pair)}
         law, rates, scale = wm.WearLaw(w), [], 1.0
         for d in self.pair:
             try:
@@ -596,10 +604,11 @@ class Study:
                     slip = phase_mean_power(p, d, c, self.model, self.contact, 1.0, 1.0)
                     scale = law.rescale(law.p_ref_from(float(np.mean((dur[:, None] * slip).sum(axis=0))) / op_s))
             except SimulationError as exc:  # e.g. the sine law driven past its monotonic range near resonance
-                return _failed(str(exc))
+                return _failed(str(exc)) | regime
             rates.append((dur[:, None] * powers).sum(axis=0) / op_s * scale)
         rule = _gain_rule(*rates, w)
-        return {k: rule[k] for k in ("gain", "life_baseline", "life_improved", "share", "ratio")} | {"failure": None}
+        return ({k: rule[k] for k in ("gain", "life_baseline", "life_improved", "share", "ratio")} | regime
+                | {"failure": None})
 
     def monte_carlo(self, n: int = 1000, seed: int = 1, jobs: int | None = None, mapper: Callable | None = None,
                     progress: Callable | None = None) -> MonteCarlo:
@@ -1012,11 +1021,108 @@ def summarize(samples: pd.DataFrame, claim=PAPER_CLAIM) -> dict:
         return {**base, "median": nan, "p05": nan, "p95": nan, "claim_inside_interval": False,
                 "claim_overlaps_interval": False, "fraction_in_claim": nan}
     lo, med, hi = np.percentile(g, [5, 50, 95])
-    return {**base, "median": float(med), "p05": float(lo), "p95": float(hi),
-            "claim_inside_interval": bool(lo <= claim[0] and claim[1] <= hi),
-            "claim_overlaps_interval": bool(lo <= claim[1] and claim[0] <= hi),
-            "fraction_in_claim": float(np.mean((g >= claim[0]) & (g <= claim[1]))),
-            "max": float(np.max(g)), "min": float(np.min(g))}
+    out = {**base, "median": float(med), "p05": float(lo), "p95": float(hi),
+           "claim_inside_interval": bool(lo <= claim[0] and claim[1] <= hi),
+           "claim_overlaps_interval": bool(lo <= claim[1] and claim[0] <= hi),
+           "fraction_in_claim": float(np.mean((g >= claim[0]) & (g <= claim[1]))),
+           "max": float(np.max(g)), "min": float(np.min(g))}
+    if "standing_demand_baseline" in samples:
+        out["regimes"] = regimes(samples)
+    return out
+
+
+#: The friction band decides the regime when at most this share of its samples lies in the other one [-].
+REGIME_DECIDED = 0.05
+
+
+def _stats(g: np.ndarray) -> dict:
+    if len(g) == 0:
+        return {"n": 0, "median": None, "p05": None, "p95": None}
+    lo, med, hi = np.percentile(g, [5, 50, 95])
+    return {"n": int(len(g)), "median": float(med), "p05": float(lo), "p95": float(hi)}
+
+
+def regimes(samples: pd.DataFrame) -> dict:
+    """The friction regimes of a Monte Carlo: per design the probability that its standing tyres
+    break loose, G within each regime of the baseline, and which regime the friction band supports.
+
+    A sample's standing tyres slide where their largest demand over friction limit over the day
+    reaches 1 (``standing_demand_<role>``, :func:`feedmix.dutycycle.standing_demand_ratio`).  The
+    band decides the regime when at most :data:`REGIME_DECIDED` of its samples lie in the other;
+    otherwise the answer depends on the yard's friction, which a standstill log decides (the
+    fusion's stick/slide verdict, :func:`regime_verdict`).
+    """
+    ok = np.isfinite(samples["gain"].to_numpy())
+    base = samples["standing_demand_baseline"].to_numpy()
+    impr = samples["standing_demand_improved"].to_numpy()
+    known = ok & np.isfinite(base) & np.isfinite(impr)
+    g = samples["gain"].to_numpy()
+    slides = base >= 1.0
+    p_slide = {role: float(np.mean(col[known] >= 1.0)) if known.any() else None
+               for role, col in zip(ROLES, (base, impr))}
+    p = p_slide["baseline"]
+    if p is None:
+        verdict = "unknown"
+    elif p <= REGIME_DECIDED:
+        verdict = "stick"
+    elif p >= 1.0 - REGIME_DECIDED:
+        verdict = "slide"
+    else:
+        verdict = "undecided"
+    return {"p_slide": p_slide, "stick": _stats(g[known & ~slides]), "slide": _stats(g[known & slides]),
+            "supported": verdict, "basis": "friction band",
+            "decided_at": REGIME_DECIDED}
+
+
+#: A standstill log counts as sliding when the tyre law's stuck patch may slide in more than this share of its
+#: standstill time [-] (a few isolated samples over the 2-sd limit are noise, not a sliding yard).
+LOG_SLIDES = 0.01
+
+
+def regime_verdict(regime: Mapping, fusions, baseline: str) -> dict:
+    """The regime the evidence supports: the fusion's stick/slide verdict on the baseline's standstill logs
+    when there are any, the friction band's (:func:`regimes`) otherwise.
+
+    Parameters
+    ----------
+    regime : mapping
+        ``gain_summary["regimes"]``.
+    fusions : iterable of mapping
+        Fusion summaries (``fusion/<log>.json``); those fused with the ``tyre`` law have a ``tyre_patch``
+        (its ``sliding_fraction`` and ``peak_demand_ratio``, :mod:`feedmix.fusion.orchestrate`) and name
+        their design in ``provenance.design``.
+    baseline : str
+        The baseline design's name.
+
+    Returns
+    -------
+    dict
+        ``supported`` (stick, slide, undecided, unknown), ``basis`` (a phrase), ``logs`` (the baseline's
+        standstill logs used), ``decides`` (what would decide it, a sentence) and the band's ``p_slide``.
+    """
+    logs = []
+    for fs in fusions:
+        patch = fs.get("tyre_patch") or {}
+        design = (fs.get("provenance") or {}).get("design")
+        if design != baseline or not patch.get("stuck_time_s"):
+            continue
+        logs.append({"log": (fs.get("provenance") or {}).get("log"), "sliding_fraction": patch.get("sliding_fraction"),
+                     "peak_demand_ratio": patch.get("peak_demand_ratio")})
+    out = {"p_slide": regime.get("p_slide"), "logs": logs}
+    if logs:
+        slid = [x for x in logs if (x["sliding_fraction"] or 0.0) > LOG_SLIDES]
+        out["supported"] = "slide" if slid else "stick"
+        out["basis"] = (f"{len(slid)} of {len(logs)} standstill log(s) of the {baseline} show its tyres sliding"
+                        if slid else f"{len(logs)} standstill log(s) of the {baseline}: its tyres stick")
+        out["decides"] = "the standstill logs decided it (on the yards they were taken on)"
+        return out
+    out["supported"] = regime.get("supported", "unknown")
+    p = (regime.get("p_slide") or {}).get("baseline")
+    out["basis"] = ("the friction band alone" if p is None else
+                    f"the friction band: the {baseline}'s standing tyres slide in {p:.0%} of the samples")
+    out["decides"] = (f"a standstill log of the {baseline} with the auger on and a full hopper decides it "
+                      "(fused with the tyre law: stick or slide)")
+    return out
 
 
 def reproduction_summary(table: pd.DataFrame, window: float = PAPER_SERIES[0]) -> dict:

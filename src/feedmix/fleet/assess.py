@@ -30,7 +30,8 @@ from ..dutycycle import DutyCycle, Phase
 from . import answer as ans
 from .duty import MeasuredCycle, measured_cycle
 from .tables import usage_at_readings
-from .wearfit import exposures, fit_wear_law
+from . import checks
+from .wearfit import K_A_UNCONSTRAINED, NOT_SEPARATED, exposures, fit_wear_law
 
 #: Length of the stand-in day the model ratios are computed on [s] (phases weighted by their measured shares;
 #: a phase without a steady state is integrated from rest over its share of it).
@@ -86,6 +87,26 @@ def measured_day(mc: MeasuredCycle, f: float, mass: float, drive_speed: float) -
         if sh > 0:
             phases.append(Phase(name, RATIO_DAY * sh, mc.omega, m, m, V, f, 1, "measured"))
     return DutyCycle(tuple(phases), name=f"measured, machine {mc.machine}", source="fused logs")
+
+
+#: Kinds of the fleet's warnings that do not begin with their kind, by how their text begins.
+_KIND_BY_START = {K_A_UNCONSTRAINED: "k_a_unconstrained", NOT_SEPARATED: "not_separated",
+                  "k_a: the posterior presses": "k_a_at_band_end", "L_bg: the posterior presses": "L_bg_at_band_end"}
+
+
+def warning_kind(text: str) -> str:
+    """The stable kind of one of the fleet's warnings (fleet_summary.json ``warning_kinds``, in order).
+
+    A warning that begins ``kind: `` is of that kind; a machine's is ``machine``; the others by
+    how they begin (:data:`_KIND_BY_START`), else ``other``.
+    """
+    for start, kind in _KIND_BY_START.items():
+        if text.startswith(start):
+            return kind
+    head = text.split(":", 1)[0]
+    if head.startswith("machine "):
+        return "machine"
+    return head if head.isidentifier() and head.islower() else "other"
 
 
 def _rates_from_usage(machine, usage, tread, cycle_default, warnings):
@@ -230,7 +251,23 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
             exp = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
                             {m.machine: m.km_per_hour for m in inputs}, mode)
             fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed, l_log=l_log)
-            warnings += fit.warnings
+            # the fit's assumptions checked against the same readings (:mod:`feedmix.fleet.checks`)
+            variant = fit.summary["preferred_variant"]
+            labels = [f"machine {m} tyre {t} on {d}" for m, t, d in zip(rd["machine"], rd["tyre"], rd["date"])]
+            bad, said = checks.reading_outliers(exp, variant, labels)
+            if bad.any() and len(rd) - int(bad.sum()) - len(exp.tyre_keys) >= 3:
+                rd = rd[~bad].reset_index(drop=True)
+                exp = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
+                                {m.machine: m.km_per_hour for m in inputs}, mode)
+                fit = fit_wear_law(exp, area, usable, k_band, l_band, cs, n_samples, seed, l_log=l_log)
+                variant = fit.summary["preferred_variant"]
+            alt = exposures(rd, {m.machine: m.slip for m in inputs}, {m.machine: m.auger_share for m in inputs},
+                            {m.machine: m.km_per_hour for m in inputs}, "hours" if mode == "distance" else "distance")
+            bg, said_bg = checks.background_mode(exp, alt, variant, mode)
+            between, said_between = checks.between_machines(exp, variant)
+            fit.summary["checks"] = {"background_mode": bg, "between_machines": between,
+                                     "reading_outliers": int(bad.sum())}
+            warnings += fit.warnings + [f"{kind}: {text}" for kind, text in said + said_bg + said_between]
             posterior = fit.samples.copy()
             posterior["gain"] = ans.fleet_gain_samples(inputs, posterior, base, impr, area, usable, mode)
             tyres = ans.tyre_answers(inputs, rd, fit.samples, exp.slip, exp.background, area, usable, repl, mode)
@@ -255,6 +292,7 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                "variants": variants, "gain_map_variant": variant, "parameter_rel_std": cs,
                "baseline": base, "improved": impr, "drive_speed": drive_speed, "rungs": rungs,
                "fit": fit.summary if fit else None, "warnings": warnings,
+               "warning_kinds": [warning_kind(w) for w in warnings],
                "fusion_warnings": fusion_warnings, "notes": notes,
                "example": bool(machines.attrs.get("example") or (tread is not None and tread.attrs.get("example")))}
     seg = pd.DataFrame(seg_rows)

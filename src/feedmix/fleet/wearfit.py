@@ -169,25 +169,29 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
         cs, logpc = np.ones(1), np.zeros(1)
     yt = _demean(exp.depth, exp.tyre, n_tyres)
     Yt = _demean(exp.background, exp.tyre, n_tyres)
-    stats = {}
+    # the sufficient statistics per tyre (the within-tyre sums of products), so a resample of the tyres is a sum
+    per_tyre = {}
     for v, x in exp.slip.items():
         Xt = _demean(x, exp.tyre, n_tyres)
-        stats[v] = (Xt @ Xt, Yt @ Yt, Xt @ Yt, yt @ Xt, yt @ Yt, yt @ yt)
+        per_tyre[v] = np.stack([np.bincount(exp.tyre, a * b, n_tyres)
+                                for a, b in ((Xt, Xt), (Yt, Yt), (Xt, Yt), (yt, Xt), (yt, Yt), (yt, yt))], axis=1)
+    stats = {v: tuple(t.sum(axis=0)) for v, t in per_tyre.items()}
 
-    def posterior(ks, ls):
+    def posterior(ks, ls, st=stats, d=dof):
         """Log posterior per variant on the grid k_a x L_bg x c (the least squares' RSS profile)."""
         a_axis = slip_depth(ks[:, None, None] * cs[None, None, :], 1.0, area)   # [m per J]
         b_axis = background_depth(1.0, ls, usable)[None, :, None]             # [m per km or per h]
         out = {}
-        for v, (sxx, sYY, sxY, sxy, syY, syy) in stats.items():
+        for v, (sxx, sYY, sxY, sxy, syY, syy) in st.items():
             rss = (syy + a_axis**2 * sxx + b_axis**2 * sYY + 2 * a_axis * sxy + 2 * b_axis * syY
                    + 2 * a_axis * b_axis * sxY)
-            out[v] = -0.5 * dof * np.log(np.maximum(rss, 1e-300)) + logpc[None, None, :]
+            out[v] = -0.5 * d * np.log(np.maximum(rss, 1e-300)) + logpc[None, None, :]
         top = max(float(np.max(lp)) for lp in out.values())
         joint = sum(np.exp(lp - top).sum(axis=2) for lp in out.values())
         return out, top, joint / joint.sum()
 
     axes = (_log_uniform_axis(*k_band, nk), _log_uniform_axis(*l_band, nl) if l_log else np.linspace(*l_band, nl))
+    band_axes = axes
     logpost, top, joint = posterior(*axes)
     # the band's ends bound the posterior: said from the whole band's grid
     for name, axis, p, band, unit in (("k_a", axes[0], joint.sum(axis=1), k_band, "mm^3/J"),
@@ -242,6 +246,15 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
         warnings.append(f"{NOT_SEPARATED} from the background wear (their exposures "
                         f"correlate at {corr:.3f}: one design or one duty cycle); only the line of k_a against "
                         "L_bg is measured, and the interval is the band's, not the data's")
+    # on the band's grid: a resample's posterior may lie off the grid refined around the whole data's
+    stability = _weight_stability(per_tyre, np.bincount(exp.tyre, minlength=n_tyres), posterior, band_axes,
+                                  weights, rng) if len(weights) > 1 else {"stable": True, "resamples": 0, "ranges": {}}
+    if not stability["stable"]:
+        spread = ", ".join(f"{v} {lo:.2f} to {hi:.2f}" for v, (lo, hi) in stability["ranges"].items())
+        warnings.append(f"{WEIGHTS_UNDETERMINED}: over {stability['resamples']} resamples of the tyres the "
+                        f"variants' weights range {spread} (the preferred one, {best}, stays preferred in "
+                        f"{stability['kept_preferred']:.0%}): the tread readings do not tell the variants apart; "
+                        "read the weights as undetermined, not as evidence for a model variant")
     rss_min = _rss_min(stats[best])
     resid_std = math.sqrt(rss_min / max(dof - 2, 1))
     summary = {"readings": n, "tyres": n_tyres, "separated": bool(separated), "exposure_corr": float(corr),
@@ -250,7 +263,9 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
                "k_a": interval_stats(samples["k_a"]) if separated else None,
                "L_bg": interval_stats(samples["L_bg"]) if separated else None,
                "k_a_posterior": interval_stats(samples["k_a"]), "L_bg_posterior": interval_stats(samples["L_bg"]),
-               "k_a_band": list(k_band), "L_bg_band": list(l_band), "c_std": c_std}
+               "k_a_band": list(k_band), "L_bg_band": list(l_band), "c_std": c_std,
+               "variant_weights_stable": bool(stability["stable"]),
+               "variant_weight_ranges": {v: list(r) for v, r in stability["ranges"].items()}}
     return WearFit(samples, summary, {"k_a": ks, "L_bg": ls, "density": joint}, warnings)
 
 
@@ -261,6 +276,45 @@ UNCONSTRAINED = 0.5
 #: How the fit's warnings that leave k_a open begin (the report keys on them).
 K_A_UNCONSTRAINED = "k_a: the tread readings hardly constrain it"
 NOT_SEPARATED = "the tread readings cannot separate k_a"
+
+#: Resamples of the tyres (with replacement) that judge whether the variants' weights are determined.
+WEIGHT_RESAMPLES = 40
+#: The weights count as determined when the preferred variant stays preferred in at least this share of the
+#: resamples, keeps at least half the weight in 95 % of them, and no variant's weight moves over more than
+#: :data:`WEIGHT_RANGE` between their 5 and 95 % [-] (otherwise the readings do not tell the variants apart,
+#: or tell them apart differently with every few tyres).
+WEIGHT_KEEP = 0.8
+WEIGHT_RANGE = 0.5
+#: The warning kind of undetermined variant weights.
+WEIGHTS_UNDETERMINED = "variant_weights_undetermined"
+
+
+def _weight_stability(per_tyre: dict, counts: np.ndarray, posterior, axes, weights: dict, rng) -> dict:
+    """The variants' weights over bootstrap resamples of the tyres (Efron & Tibshirani, An Introduction to the
+    Bootstrap, 1993, ch. 6: the tyres are the independent units, their readings are not)."""
+    n = len(counts)
+    best = max(weights, key=weights.get)
+    draws, kept = [], 0
+    for _ in range(WEIGHT_RESAMPLES):
+        pick = rng.integers(0, n, n)
+        d = int(counts[pick].sum()) - n
+        if d < 3:
+            continue
+        st = {v: tuple(t[pick].sum(axis=0)) for v, t in per_tyre.items()}
+        lp, top, _ = posterior(*axes, st=st, d=d)
+        w = {v: float(np.exp(x - top).sum()) for v, x in lp.items()}
+        tot = sum(w.values())
+        w = {v: x / tot for v, x in w.items()}
+        draws.append(w)
+        kept += max(w, key=w.get) == best
+    if not draws:
+        return {"stable": False, "resamples": 0, "ranges": {}, "kept_preferred": 0.0}
+    ranges = {v: tuple(float(q) for q in np.percentile([w[v] for w in draws], [5, 95])) for v in weights}
+    keep = kept / len(draws)
+    stable = (keep >= WEIGHT_KEEP and all(hi - lo <= WEIGHT_RANGE for lo, hi in ranges.values())
+              and ranges[best][0] >= 0.5)
+    return {"stable": bool(stable), "resamples": len(draws), "ranges": ranges, "kept_preferred": keep}
+
 
 #: Passes of grid refinement around the posterior's mass (:func:`_refined`).
 REFINE_PASSES = 2

@@ -24,6 +24,7 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import FeedmixError
+from ..study import regime_verdict
 from ..fleet.wearfit import K_A_UNCONSTRAINED, NOT_SEPARATED
 from . import figures as fg
 from . import fleet as fleet_report
@@ -79,6 +80,9 @@ class Run:
     fleet_gain_map: pd.DataFrame | None = None
     #: The pipeline's stage names in order (the provenance table's order; given by the runner).
     stage_order: tuple = ()
+    #: The friction regime the evidence supports (:func:`feedmix.study.regime_verdict`; empty for a
+    #: Monte Carlo without regimes).
+    regime: dict = field(default_factory=dict)
 
     @classmethod
     def from_inputs(cls, inputs: dict, run_files: dict) -> "Run":
@@ -91,6 +95,10 @@ class Run:
         logs = [FieldLog(stem, ingest.get(stem), fusion[fusion_by_stem[stem]] if stem in fusion_by_stem else None,
                          summaries.get(stem))
                 for stem in sorted(set(ingest) | set(fusion_by_stem) | set(summaries))]
+        gain_summary = inputs["gain_summary"]
+        regime = (regime_verdict(gain_summary["regimes"], summaries.values(),
+                                 inputs["wear_summary"]["comparison"].get("baseline", "baseline"))
+                  if gain_summary.get("regimes") else {})
         return cls(name=run_files.get("name", "run"), wear_summary=inputs["wear_summary"],
                    gain_summary=inputs["gain_summary"],
                    simulate_summary=inputs.get("simulate_summary") or {},
@@ -102,7 +110,7 @@ class Run:
                    fleet_machines=inputs.get("fleet_machines"), fleet_tyres=inputs.get("fleet_tyres"),
                    fleet_posterior=inputs.get("fleet_posterior"), fleet_gain_map=inputs.get("fleet_gain_map"),
                    contact={n: inputs.get(n) for n in contact_reads},
-                   stage_order=tuple(run_files.get("stage_order") or ()))
+                   stage_order=tuple(run_files.get("stage_order") or ()), regime=regime)
 
 
 # ------------------------------------------------------------------------------------------- formatting
@@ -172,6 +180,26 @@ def design_roles(run: Run) -> dict:
     return {c.get("baseline", "baseline"): "baseline", c.get("improved", "two-way"): "improved"}
 
 
+#: What the regime verdicts say, in words.
+REGIME_WORDS = {"stick": "standing tyres stick", "slide": "baseline's standing tyres slide",
+                "undecided": "undecided: depends on the yard", "unknown": "unknown"}
+
+
+def regime_row(verdict: dict, regimes: dict, roles) -> tuple[str, str, str]:
+    """The headline's row of the friction regime: the verdict, what it rests on, G in each regime."""
+    def within(key):
+        r = regimes.get(key) or {}
+        return (f"{pct(r['median'])} ({pct(r['p05'])} to {pct(r['p95'])}, n = {r['n']})" if r.get("n")
+                else "no samples")
+    p = regimes.get("p_slide") or {}
+    slide_p = ", ".join(f"{role} {pct(p[key], False, 0)}" for role, key in zip(roles, ("baseline", "improved"))
+                        if p.get(key) is not None)
+    return ("Friction regime of the standing tyres", REGIME_WORDS.get(verdict.get("supported"), "unknown"),
+            f"from {verdict.get('basis')}; G where the {roles[0]}'s standing tyres stick {within('stick')}, where "
+            f"they slide {within('slide')}" + (f"; share of samples sliding: {slide_p}" if slide_p else "")
+            + f". {verdict.get('decides', '').capitalize()}.")
+
+
 def headline_section(run: Run, fig: _Figures) -> Section:
     ws = run.wear_summary
     c = ws["comparison"]
@@ -215,6 +243,8 @@ def headline_section(run: Run, fig: _Figures) -> Section:
         rows.append(("Gain with the calibrated k_a", "not calibrated",
                      "the fleet's tread readings calibrate the wear law in the ladder above; no single-design "
                      "tread CSV" if run.fleet_summary else "the run's definition names no tread-depth CSV"))
+    if run.regime:
+        rows.insert(1, regime_row(run.regime, g["regimes"], roles=list(design_roles(run))))
     if run.fleet_summary:  # the evidence ladder first (its first rung is the Monte Carlo's row)
         rows = fleet_report.ladder_rows(g, run.fleet_summary) + rows[1:]
     top = g["largest_swing"]
