@@ -152,3 +152,79 @@ def test_a_phase_inherits_the_mixer_values_it_does_not_set():
     # a study moving the mixer's f moves each phase's own by the same factor (a band follows its value)
     moved = c.with_mixer(p, {"f": 0.45})
     assert [ph.f for ph in moved.phases] == pytest.approx([0.45, 0.9])
+
+
+# ------------------------------------------------------------------ ramps across breakaway (issue 23)
+
+def _loading_at(cycle, f):
+    """The default day's loading ramp (0 -> 4000 kg, standing) alone, at friction coefficient f."""
+    ph = cycle.phases[0]
+    assert ph.ramped and ph.V == 0.0
+    return DutyCycle((Phase(ph.name, ph.duration, ph.omega, ph.mass_start, ph.mass_end, 0.0, f, 1),))
+
+
+@pytest.mark.parametrize("f", [0.2, 0.3])
+def test_ramp_across_breakaway_matches_a_dense_average(cycle, f):
+    """Where the baseline breaks loose within the ramp (at 0.3: 2 513 kg of 4 000, then a steep rise to gross
+    sliding near 3 200 kg), the split and refined quadrature matches the mean of 81 steady states over the ramp
+    (the trapezoid of a curve whose rise spans ~150 kg, 3 points of that grid: to ~1 %)."""
+    from feedmix.dutycycle import phase_params, steady_power
+
+    day = _loading_at(cycle, f)
+    p, d = MixerParams(), DESIGNS["baseline"]
+    got = phase_mean_power(p, d, day, contact="tyre")[0]
+    masses = np.linspace(0.0, 4000.0, 81)
+    dense = np.trapezoid([steady_power(phase_params(p, day.phases[0], float(m), day), d, "paper", "tyre")
+                          for m in masses], masses, axis=0) / 4000.0
+    np.testing.assert_allclose(got, dense, rtol=0.015)
+    # the plain 3-node Gauss mean (what the fast day did before) misses the regime change by several times more
+    x, w = np.polynomial.legendre.leggauss(3)
+    plain = sum(wt / 2 * steady_power(phase_params(p, day.phases[0], float(2000.0 * (xi + 1)), day), d, "paper",
+                                      "tyre") for xi, wt in zip(x, w))
+    print(f"f = {f}: refined {got[0] / dense[0] - 1:+.2%}, plain {plain[0] / dense[0] - 1:+.2%} against dense")
+    assert abs(plain[0] / dense[0] - 1) > 3 * abs(got[0] / dense[0] - 1)
+
+
+def test_regime_changes_are_where_the_demand_reaches_the_limit(cycle):
+    from feedmix.breakaway import breakaway_mass
+    from feedmix.dutycycle import regime_changes
+
+    day = _loading_at(cycle, 0.3)
+    p, d = MixerParams(), DESIGNS["baseline"]
+    breaks, slides = regime_changes(p, day.phases[0], day, d, "paper", 0.0, 4000.0)
+    pp = p.replace(f=0.3, V=0.0, omega=day.phases[0].omega)
+    assert slides and len(breaks) == 1
+    # the same threshold as the breakaway analysis's own search (a 200-point scan and Brent), to its tolerance
+    assert breaks[0] == pytest.approx(breakaway_mass(pp, d, m_max=4000.0), abs=1e-3)
+    # at the default friction the whole ramp sticks: nothing to split, nothing refined
+    assert regime_changes(p, cycle.phases[0], cycle, d, "paper", 0.0, 4000.0) == ([], False)
+
+
+def test_standing_demand_ratio_is_the_worst_standing_phase(cycle):
+    from feedmix.breakaway import breakaway_friction
+    from feedmix.dutycycle import standing_demand_ratio
+
+    p = MixerParams()
+    for name in ("baseline", "two-way"):
+        r = standing_demand_ratio(p, DESIGNS[name], cycle)
+        # the worst standing point is the full hopper (4 000 kg): D / (mu N) = f* / f there
+        assert r == pytest.approx(breakaway_friction(p.replace(V=0.0), DESIGNS[name]) / p.f, rel=1e-9)
+    # a day that never stands with the auger on has no standing demand
+    drive = DutyCycle((Phase("drive", 60.0, 3.14, 4000.0, 4000.0, 1.4, 0.5, 1),))
+    assert standing_demand_ratio(p, DESIGNS["baseline"], drive) == 0.0
+
+
+@pytest.mark.slow
+def test_fast_day_gain_matches_the_transient_day_across_breakaway(cycle):
+    """G at f = 0.30, where the baseline breaks loose in the loading ramp: fast and transient within 1 % of G
+    (measured: 13.338 % against 13.308 %; the 3-node mean gave 14.62 %).  The benchmark covers f 0.15-0.8 x
+    omega 2.5-4 (tests/benchmarks/bench_tyre.py)."""
+    import dataclasses
+
+    from feedmix.config import load_config
+    from feedmix.study import Study
+
+    st = Study.from_config(load_config(DEFAULT)).at_point(0.3, 3.14)
+    fast = st.compare().gain
+    slow = dataclasses.replace(st, method="transient").compare().gain
+    assert fast == pytest.approx(slow, rel=0.01)

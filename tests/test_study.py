@@ -220,3 +220,53 @@ def test_background_per_distance_follows_the_driving():
     assert b.km_per_hour() == pytest.approx(2 * a.km_per_hour())
     assert b.effective_wear().L_bg == pytest.approx(a.effective_wear().L_bg / 2)
     assert Study(MixerParams(), WearParams(), fast, background="hours").effective_wear().L_bg == WearParams().L_bg
+
+
+# ------------------------------------------------------------------------- friction regimes (issue 23)
+
+def test_monte_carlo_reports_the_regimes(study):
+    from feedmix.breakaway import breakaway_friction
+    from feedmix.study import REGIME_DECIDED, regimes
+
+    mc = study.monte_carlo(n=24, seed=5, jobs=1)
+    s = mc.samples
+    assert {"standing_demand_baseline", "standing_demand_improved"} <= set(s.columns)
+    # at the defaults the standing demand over the limit is f* / f of the full hopper (the worst standing point)
+    row = {x["column"]: x["default"] for x in study.uncertain_parameters()}
+    at = study.evaluate(row)
+    p = MixerParams()
+    assert at["standing_demand_baseline"] == pytest.approx(
+        breakaway_friction(p.replace(V=0.0), "baseline") / p.f, rel=1e-9)
+    r = regimes(s)
+    slides = s["standing_demand_baseline"] >= 1
+    assert r["p_slide"]["baseline"] == pytest.approx(slides.mean())
+    # the two-way's half unbalance asks half the force: it slides in fewer samples than the baseline
+    assert r["p_slide"]["improved"] <= r["p_slide"]["baseline"]
+    assert r["stick"]["n"] + r["slide"]["n"] == s["gain"].notna().sum()
+    assert r["slide"]["median"] == pytest.approx(s.loc[slides, "gain"].median())
+    # where the baseline slides, its slip (and so the gain) is larger than where it sticks
+    assert r["slide"]["median"] > r["stick"]["median"]
+    expected = ("stick" if r["p_slide"]["baseline"] <= REGIME_DECIDED else "slide"
+                if r["p_slide"]["baseline"] >= 1 - REGIME_DECIDED else "undecided")
+    assert r["supported"] == expected
+    assert mc.summary()["regimes"] == r
+
+
+def test_regime_verdict_prefers_the_standstill_logs():
+    from feedmix.study import regime_verdict
+
+    band = {"p_slide": {"baseline": 0.38, "improved": 0.0}, "supported": "undecided"}
+    none = regime_verdict(band, [], "baseline")
+    assert none["supported"] == "undecided" and "friction band" in none["basis"] and "standstill log" in none["decides"]
+
+    def log(design, frac, peak):
+        return {"provenance": {"design": design, "log": f"{design}.csv"},
+                "tyre_patch": {"stuck_time_s": 600.0, "sliding_fraction": frac, "peak_demand_ratio": peak}}
+
+    stuck = regime_verdict(band, [log("baseline", 0.0, 0.8)], "baseline")
+    assert stuck["supported"] == "stick" and len(stuck["logs"]) == 1
+    slid = regime_verdict(band, [log("baseline", 0.0, 0.8), log("baseline", 0.2, 1.4)], "baseline")
+    assert slid["supported"] == "slide" and "1 of 2" in slid["basis"]
+    # the two-way's log says nothing of the baseline's tyres, nor does a log without standstill time
+    other = regime_verdict(band, [log("two-way", 0.5, 1.2), {"provenance": {"design": "baseline"}}], "baseline")
+    assert other["supported"] == "undecided" and other["logs"] == []

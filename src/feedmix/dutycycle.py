@@ -285,7 +285,8 @@ def _ramp_mean(node, lo: float, hi: float, breaks, x, w, refine: bool) -> np.nda
 
 def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper",
                      contact: str = DEFAULT_LAW, exponent: float = 1.0, p_ref: float = 1000.0,
-                     nodes: int = RAMP_NODES, fallback: bool | None = None, notes: list | None = None) -> np.ndarray:
+                     nodes: int = RAMP_NODES, fallback: bool | None = None, notes: list | None = None,
+                     window: float | None = None) -> np.ndarray:
     """Steady-state mean of ``p_ref (P / p_ref)^n`` per phase and wheel [W], shape (n_phases, 2).
 
     A ramped phase averages the steady states over its mass ramp, quasi-statically:
@@ -306,6 +307,9 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
         samples as failed).
     notes : list, optional
         Receives one sentence per phase node that took the fall-back, with the reason.
+    window : float, optional
+        Integrate the fall-back over at most this long [s] instead of the whole phase (its mean
+        power from rest over the window).
     """
     if fallback is None:
         fallback = any(get_law(phase_contact(contact, ph)).stateful for ph in cycle.phases)
@@ -325,10 +329,11 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
             except SimulationError as exc:
                 if not fallback:
                     raise
+                span = ph.duration if window is None else min(ph.duration, window)
                 if notes is not None:
-                    notes.append(f"phase {ph.name!r} (mixture {m:.0f} kg): {exc}; integrated over the phase "
-                                 f"({ph.duration:g} s from rest) instead")
-                return transient_phase_power(pp, design, model, law, ph.duration, exponent, p_ref)
+                    notes.append(f"phase {ph.name!r} (mixture {m:.0f} kg): {exc}; integrated over "
+                                 f"{span:g} s from rest instead")
+                return transient_phase_power(pp, design, model, law, span, exponent, p_ref)
 
         # from the sorted ends, so a ramp up and a ramp down share their nodes (and cache entries)
         lo, hi = sorted((ph.mass_start, ph.mass_end))

@@ -293,7 +293,19 @@ fit | object? | | the joint fit of k_a and the background on the tread readings 
 fit.<field> | object? | | readings, tyres, separated, exposure_corr, variant_weights, preferred_variant, residual_std_m [m], degenerate_line, k_a, L_bg ({_STATS}), k_a_posterior, L_bg_posterior, k_a_band, L_bg_band, c_std: docs/fleet.md | with readings
 fit.<field>.<part> | object? | | parts of those fields (docs/fleet.md) | with readings
 fit.<field>.<part>.<value> | any | | values of those parts | with readings
+fit.checks | object | | the fit's assumptions tested on the same readings (feedmix.fleet.checks) | with readings
+fit.checks.background_mode | object | | background per km against per operating hour: configured, other, log_bayes_factor_other, residual_std_m, prefers_other | with readings
+fit.checks.background_mode.<field> | any | | one of them | with readings
+fit.checks.background_mode.residual_std_m.<mode> | float | m | residual of the common law with that background unit | with readings
+fit.checks.between_machines | object | | one wear rate per machine against the common law (F test): machines, f_statistic, p_value, extra_parameters, residual_std_m | with readings
+fit.checks.between_machines.<field> | any | | one of them | with readings
+fit.checks.between_machines.residual_std_m.<fit> | float | m | residual with one law (common) or one slope per machine (per_machine) | with readings
+fit.checks.reading_outliers | int | | readings left out of the fit as gross errors | with readings
+fit.variant_weights_stable | bool | | the variants' weights are determined by the readings (resamples of the tyres) | with readings
+fit.variant_weight_ranges | map | | per variant, the 5-95 % range of its weight over the resamples | with readings
+fit.variant_weight_ranges.<variant> | list | 1 | [low, high] | with readings
 warnings | list | | named warnings of the fit and the inputs
+warning_kinds | list | | their stable kinds, in order (background_mode, k_a_varies_between_machines, reading_outliers, variant_weights_undetermined, k_a_unconstrained, not_separated, machine, ...)
 fusion_warnings | list | | the machines' fusion warnings
 notes | list | | notes (variants that took another law's ratio ...)
 example | bool | | the inputs say they are an invented example

@@ -88,6 +88,11 @@ UNITS = {
     "standing_demand_baseline": "1", "standing_demand_improved": "1",
 }
 
+#: Time a design ratio integrates a standing phase of a law without a standstill steady state from rest [s]
+#: (the regularised Coulomb law: the stuck wheels' free oscillation, of the ~3 s modes, has settled into
+#: its slip pattern long before; assumed).
+RATIO_WINDOW = 120.0
+
 #: The roles of the two designs compared, as the Monte Carlo's columns name them.
 ROLES = ("baseline", "improved")
 
@@ -762,9 +767,10 @@ class Study:
         The retrofit question of a measured machine: its slip energy is measured
         on its own design; the model says what another design would make of the
         same working day (:func:`feedmix.dutycycle.phase_mean_power`, energy
-        wear n = 1, mean of the two wheels).  Coulomb friction without a
-        periodic steady state takes the tyre law's ratio (a note says so); a
-        variant that fails otherwise is left out.
+        wear n = 1, mean of the two wheels), each variant under its own law:
+        Coulomb friction without a periodic steady state at standstill is integrated
+        from rest over :data:`RATIO_WINDOW` there (a note says so); a variant that
+        fails otherwise is left out.
 
         Parameters
         ----------
@@ -787,19 +793,20 @@ class Study:
         out, notes = {}, []
         for v in variants:
             model, contact = v.split("/")
+            # each variant's own law: Coulomb friction at standstill has no steady state without damping (the
+            # stuck wheels' free oscillation never dies out), so its standing phases are integrated from rest
+            # over RATIO_WINDOW (another law's ratio beside this variant's slip gave +2.8 % to +38 500 %)
+            no_orbit = not get_law(contact).standstill_orbit and any(ph.V == 0 and ph.omega > 0
+                                                                     for ph in cycle.phases)
 
             def energies(law):
                 return {d: float((dur[:, None] * phase_mean_power(
-                    self.params, get_design(d, self.designs), cycle, model, law, fallback=False)).sum() / 2)
-                        for d in dict.fromkeys([own, *designs])}
+                    self.params, get_design(d, self.designs), cycle, model, law, fallback=no_orbit,
+                    window=RATIO_WINDOW)).sum() / 2) for d in dict.fromkeys([own, *designs])}
             law = contact
-            if not get_law(contact).standstill_orbit and any(ph.V == 0 and ph.omega > 0 for ph in cycle.phases):
-                # Coulomb friction at standstill has no steady state without damping (the stuck wheels' free
-                # oscillation never dies out); the tyre law has the same friction limit with the carcass's
-                # damping (docs/contact.md), so its design ratio stands in
-                law = "tyre"
+            if no_orbit:
                 notes.append(f"variant {v}: Coulomb friction has no steady state at standstill; its design ratio "
-                             "is the tyre law's (the same friction limit with the carcass damping)")
+                             f"integrates the standing phases from rest over {RATIO_WINDOW:g} s")
             try:
                 energy = energies(law)
             except SimulationError as exc:

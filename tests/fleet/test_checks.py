@@ -114,3 +114,28 @@ def test_distinct_variants_are_weighed_stably():
     assert fit.summary["variant_weights_stable"]
     assert fit.summary["preferred_variant"] == "truth"
     assert not any(w.startswith(WEIGHTS_UNDETERMINED) for w in fit.warnings)
+
+
+def test_a_design_ratio_that_moves_with_the_yard_is_named():
+    # a baseline that breaks loose on a wet yard: its two-way ratio falls from 0.25 (stuck) to 0.02
+    said = checks.yard_friction("M1", 0.25, {"low": 0.02, "high": 0.25}, (0.3, 0.7), 0.5, "two-way")
+    assert [k for k, _ in said] == [checks.YARD_FRICTION] and "M1" in said[0][1] and "yard_friction" in said[0][1]
+    # stuck over the whole band: the ratio does not move, nothing to say
+    assert checks.yard_friction("M2", 0.25, {"low": 0.24, "high": 0.25}, (0.3, 0.7), 0.5, "two-way") == []
+
+
+def test_a_mislabelled_design_is_named_as_such():
+    from feedmix.designs import DESIGNS, net_unbalance
+
+    def logs(radius, m=4000.0, w=3.14):
+        return {"log.csv": {"mixture_mass_kg": {"declared": m},
+                            "segments": [{"auger_on": True, "mean_mixture_mass_kg": m, "mean_omega_rad_s": w,
+                                          "mean_unbalance_force_N": m * w**2 * radius}]}}
+
+    r_base, r_two = (net_unbalance(DESIGNS[d])[0] for d in ("baseline", "two-way"))
+    designs = {d: DESIGNS[d] for d in ("baseline", "two-way")}
+    rec, said = checks.design_label("M3", "baseline", logs(r_two), designs)
+    assert [k for k, _ in said] == [checks.DESIGN_LABEL] and "'two-way'" in said[0][1] and "label" in said[0][1]
+    assert rec["fits"] == ["two-way"]
+    # the declared design's own unbalance (10 % off: the fusion's load error) is not a label problem
+    assert checks.design_label("M3", "baseline", logs(1.1 * r_base), designs)[1] == []

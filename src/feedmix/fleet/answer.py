@@ -123,13 +123,16 @@ def machine_answers(machines: list[MachineInputs], samples: pd.DataFrame, baseli
 
 def tyre_answers(machines: list[MachineInputs], readings: pd.DataFrame, samples: pd.DataFrame, slip_exposure: dict,
                  background: np.ndarray, area: float, usable: float, replacement_depth: float,
-                 mode: str) -> pd.DataFrame:
+                 mode: str, reading_std: float = 0.0, seed: int = 1) -> pd.DataFrame:
     """Per tyre: fitted depth at its last reading [mm], remaining operating hours and days, and the date.
 
     ``slip_exposure`` is ``{variant: exposure per reading [J]}`` and ``background`` the background
     exposure per reading [km or h] (:class:`feedmix.fleet.wearfit.Exposures`); the tyre's new depth
-    is the least-squares intercept for each sample, so the remaining life carries the fit's uncertainty.
+    is the least-squares intercept for each sample, so the remaining life carries the fit's uncertainty,
+    and the intercept's own error from the tyre's n readings, ``reading_std / sqrt(n)`` [m] (the
+    reading error, the fit's residual standard deviation; drawn with ``seed``), is added to each sample.
     """
+    rng = np.random.default_rng(seed)
     by_name = {m.machine: m for m in machines}
     v = samples["variant"].to_numpy(dtype=object)
     k = samples["k_a"].to_numpy(float)
@@ -146,6 +149,7 @@ def tyre_answers(machines: list[MachineInputs], readings: pd.DataFrame, samples:
         xm = np.array([x_mean[x] for x in v])
         xl = np.array([x_last[x] for x in v])
         d0 = float(g["depth_mm"].mean()) * 1e-3 + a * xm + b * float(np.mean(background[ix]))
+        d0 = d0 + rng.normal(0.0, reading_std / math.sqrt(len(g)), len(samples)) if reading_std > 0 else d0
         d_last = d0 - a * xl - b * float(background[last])
         rate = wear_rates(m, m.design, samples, area, usable, mode)[:, 0 if wheel == 1 else 1]
         remaining = np.maximum(d_last - replacement_depth, 0.0) / rate

@@ -188,6 +188,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         drv = [p for p in study.cycle.phases if p.V > 0]
         drive_speed = (sum(p.V * p.duration * p.repeats for p in drv) / sum(p.duration * p.repeats for p in drv)
                        if drv else 1.4)
+    f_band = next(((b.low, b.high) for b in study.study_bands() if b.key == "mixer.f"),
+                  study.params.spec("f")["plausible"])
     area, usable = wm.tread_area(w), wm.usable_depth(w)
     repl = w.tread_depth * (1.0 - w.replacement_wear)
     base, impr = study.baseline, study.improved
@@ -202,6 +204,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
             continue
         mc = measured_cycle(name, design, logs)
         fusion_warnings += [f"machine {name}: {x}" for x in mc.warnings]
+        _, said = checks.design_label(name, design, logs, dict(study.designs))
+        warnings += [f"{kind}: {text}" for kind, text in said]
         for log, s in logs.items():
             for seg in s.get("segments", []):
                 seg_rows.append({"machine": name, "log": log, "start_s": seg["start_s"], "end_s": seg["end_s"],
@@ -213,9 +217,21 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
         if mc.auger_seconds <= 0:
             warnings.append(f"machine {name}: its logs hold no auger-on time; left out")
             continue
-        day = measured_day(mc, study.params.f, study.params.m, drive_speed)
+        yard = mrow.get("yard_friction", math.nan)
+        known_f = yard is not None and math.isfinite(yard)
+        f_used = float(yard) if known_f else study.params.f
+        day = measured_day(mc, f_used, study.params.m, drive_speed)
         ratios, ratio_notes = study.slip_ratios(day, design, [base, impr], list(mc.slip_per_auger_hour))
         notes += [f"machine {name}: {n}" for n in ratio_notes]
+        spread = {}
+        if not known_f and mc.nominal in ratios:
+            # the yard's friction is not known: how much does the design ratio move over the friction band?
+            for end, f_end in zip(("low", "high"), f_band):
+                r_end, _ = study.slip_ratios(measured_day(mc, f_end, study.params.m, drive_speed), design,
+                                             [base, impr], [mc.nominal])
+                spread[end] = r_end.get(mc.nominal, {}).get(impr, math.nan)
+            said_f = checks.yard_friction(name, ratios[mc.nominal][impr], spread, f_band, f_used, impr)
+            warnings += [f"{kind}: {text}" for kind, text in said_f]
         slip = {v: mc.slip_per_auger_hour[v] for v in ratios}
         share, kmh, per_day, src = _rates_from_usage(name, usage, tread, study.cycle, warnings)
         if not math.isfinite(share):
@@ -231,6 +247,9 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
                      "slip_per_auger_hour": float(np.mean(slip[nominal])),
                      "slip_per_auger_hour_spread": float(np.std([np.mean(v) for v in slip.values()])),
                      "ratio_improved": ratios[nominal][impr] if nominal in ratios else math.nan,
+                     "yard_friction": f_used, "yard_friction_source": "machines table" if known_f else "definition",
+                     "ratio_improved_f_low": spread.get("low", math.nan),
+                     "ratio_improved_f_high": spread.get("high", math.nan),
                      "sources": "; ".join(f"{k}: {v}" for k, v in src.items())})
     if not inputs:
         raise ValueError("no machine of the fleet has fused logs with the auger on: nothing is measured")
@@ -270,7 +289,8 @@ def assess_fleet(study, machines: pd.DataFrame, fused: dict, tread: pd.DataFrame
             warnings += fit.warnings + [f"{kind}: {text}" for kind, text in said + said_bg + said_between]
             posterior = fit.samples.copy()
             posterior["gain"] = ans.fleet_gain_samples(inputs, posterior, base, impr, area, usable, mode)
-            tyres = ans.tyre_answers(inputs, rd, fit.samples, exp.slip, exp.background, area, usable, repl, mode)
+            tyres = ans.tyre_answers(inputs, rd, fit.samples, exp.slip, exp.background, area, usable, repl, mode,
+                                     reading_std=fit.summary["residual_std_m"], seed=seed)
     best = posterior if posterior is not None else prior
     mtab = pd.DataFrame(rows).merge(ans.machine_answers(inputs, best, base, impr, area, usable, mode),
                                     on=["machine", "design"])

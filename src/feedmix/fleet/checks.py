@@ -173,3 +173,92 @@ def reading_outliers(exp: Exposures, variant: str, labels) -> tuple[np.ndarray, 
         f"{int(bad.sum())} tread reading(s) lie more than {OUTLIER_Z:g} robust standard deviations "
         f"({OUTLIER_Z * scale * 1e3:.2f} mm) from the fleet's wear law and were left out of the fit: "
         + ", ".join(named) + more + "; check them against the gauge sheets"))]
+
+
+#: Warning kind of a machine whose fused unbalance fits another design than its label.
+DESIGN_LABEL = "design_label"
+
+#: A design fits the fused unbalance when the two agree to this relative tolerance [-] (the fusion's own
+#: ``fusion.unbalance_tolerance`` default, :class:`feedmix.fusion.settings.FusionSettings`).
+LABEL_TOLERANCE = 0.3
+
+
+def design_label(machine: str, declared: str, logs: dict, designs: dict) -> tuple[dict, list]:
+    """Does the machine's fused unbalance fit its declared design, or another one?
+
+    In each log the most loaded auger-on segment's fused unbalance force is compared with the force each
+    design gives at the log's declared mixture mass and the segment's auger speed, m omega^2 R_net
+    (:func:`feedmix.designs.net_unbalance`).  When the declared design is off by more than
+    :data:`LABEL_TOLERANCE` and another design is within it, the label (or the declared load) is wrong, and
+    the machine's retrofit gain is that of the wrong pair.
+
+    Parameters
+    ----------
+    machine, declared : str
+        The machine and its declared design.
+    logs : dict
+        ``{log name: fusion summary}`` (``segments``, ``mixture_mass_kg.declared``).
+    designs : dict
+        The study's designs by name (:class:`feedmix.designs.Design`).
+    """
+    from ..designs import net_unbalance
+
+    radius = {name: net_unbalance(d)[0] for name, d in designs.items()}
+    ratios = []
+    for s in logs.values():
+        on = [g for g in s.get("segments", []) if g.get("auger_on") and g.get("mean_unbalance_force_N")]
+        m = (s.get("mixture_mass_kg") or {}).get("declared")
+        if not on or not m or declared not in radius:
+            continue
+        top = max(on, key=lambda g: g.get("mean_mixture_mass_kg") or 0.0)
+        w = top.get("mean_omega_rad_s") or 0.0
+        if w > 0:
+            ratios.append(top["mean_unbalance_force_N"] / (m * w**2))  # the fused R_net [m]
+    if not ratios:
+        return {"fused_radius_m": None, "fits": []}, []
+    r = float(np.median(ratios))
+    fits = [d for d, rad in radius.items() if rad > 0 and abs(r / rad - 1.0) <= LABEL_TOLERANCE]
+    record = {"fused_radius_m": r, "declared_radius_m": radius[declared], "fits": fits}
+    own_off = radius[declared] <= 0 or abs(r / radius[declared] - 1.0) > LABEL_TOLERANCE
+    if own_off and fits:
+        return record, [(DESIGN_LABEL, (
+            f"machine {machine}: its fused unbalance (net radius {r * 1e3:.0f} mm at the declared load) fits the "
+            f"design {' or '.join(repr(d) for d in fits)}, not its label {declared!r} ({radius[declared] * 1e3:.0f} "
+            "mm): check the machine's design label (or its declared load); its retrofit gain is that of the "
+            "labelled design"))]
+    return record, []
+
+
+#: Warning kind of a machine whose design ratio depends on the unknown friction of its yard.
+YARD_FRICTION = "yard_friction"
+
+#: The design ratio depends on the yard when it moves by more than this share over the friction band [-].
+YARD_RATIO_TOL = 0.25
+
+
+def yard_friction(machine: str, ratio: float, ends: dict, band, f_used: float, improved: str) -> list:
+    """A warning when a machine's design ratio moves over the friction band and its yard's friction is unknown.
+
+    Parameters
+    ----------
+    machine : str
+    ratio : float
+        The improved design's slip ratio at the friction used, ``f_used`` [-].
+    ends : dict
+        The ratio at the band's ``low`` and ``high`` ends [-].
+    band : (float, float)
+        The friction band [-].
+    improved : str
+        The improved design's name.
+    """
+    vals = [v for v in ends.values() if math.isfinite(v)]
+    if not vals or not ratio > 0:
+        return []
+    lo, hi = min(vals + [ratio]), max(vals + [ratio])
+    if hi / max(lo, 1e-300) - 1.0 <= YARD_RATIO_TOL:
+        return []
+    return [(YARD_FRICTION, (
+        f"machine {machine}: its slip ratio {improved}/own design ranges {lo:.3g} to {hi:.3g} over the friction "
+        f"band {band[0]:g}-{band[1]:g} (the answer takes {ratio:.3g}, at f = {f_used:g}): the tyres break loose on "
+        "a slippery yard, and its retrofit gain depends on the yard's friction, which nothing here measures; give "
+        "it in the machines table (yard_friction) or decide it with a standstill log of the baseline"))]

@@ -70,7 +70,7 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
                L_bg_km: float = 15000.0, log_seconds: float = 90.0, rate: float = 50.0,
                depth_error: float = 0.3e-3, sensor_height: float = 0.5, start=dt.date(2025, 1, 31),
                wear: wm.WearParams | None = None, params: MixerParams | None = None,
-               model: str | None = None, contact: str | None = None) -> FleetTwin:
+               model: str | None = None, contact: str | None = None, yard_friction=None) -> FleetTwin:
     """Make the twin (module docstring).
 
     Parameters
@@ -96,6 +96,11 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
     model, contact : str, optional
         Model and contact law that make the logs' slip energy (recorded in ``truth``);
         the default study's when omitted (:func:`default_study_law`).
+    yard_friction : sequence of float, optional
+        Friction coefficient of each machine's yard [-], cycled over the machines (a wet or
+        manured yard below the baseline's breakaway, 0.399 at the defaults, makes its standing
+        tyres slide); ``params.f`` for every machine when omitted.  Recorded in ``truth``, not
+        in the machines table (a fleet does not know its yards' friction).
     """
     from ..fusion.synthetic import working_day_log
 
@@ -115,8 +120,9 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
         per_day = float(rng.uniform(2.0, 4.0))          # operating hours a day
         share = float(rng.uniform(0.4, 0.8))            # auger hours per operating hour
         kmh = float(rng.uniform(1.5, 5.0))              # km per operating hour (the default day: 4.5)
+        f = float(yard_friction[i % len(yard_friction)]) if yard_friction is not None else params.f
         # the auger at standstill: V = 0 (the mixer's V, 1.4 m/s, would roll the tyre law's tyres)
-        log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m, V=0.0),
+        log, truth = working_day_log(params.replace(m=mass, omega=omega, m2=params.m2 + mass - params.m, V=0.0, f=f),
                                      design, log_seconds, rate, sensor_height=sensor_height, seed=seed * 100 + i,
                                      model=model, contact=contact)
         logs[name] = log
@@ -143,7 +149,7 @@ def fleet_twin(n_machines: int = 12, months: int = 18, seed: int = 7, k_a: float
                 trows.append({"machine": name, "tyre": tyre, "date": date, "hours": round(hours, 1),
                               "depth_mm": round((depth + rng.normal(0.0, depth_error)) * 1e3, 1)})
         truth_m[name] = {"design": design, "mass": mass, "omega": omega, "slip_per_auger_hour": slip.tolist(),
-                         "auger_share": share, "km_per_hour": kmh, "hours_per_day": per_day}
+                         "auger_share": share, "km_per_hour": kmh, "hours_per_day": per_day, "yard_friction": f}
     return FleetTwin(pd.DataFrame(mrows), pd.DataFrame(trows), pd.DataFrame(urows), logs,
                      {"k_a": k_a, "L_bg_km": L_bg_km, "machines": truth_m, "depth_error": depth_error,
                       "model": model, "contact": contact})
@@ -156,7 +162,8 @@ def _month_end(start: dt.date, months: int) -> dt.date:
 
 
 def true_fleet_gain(twin: FleetTwin, study, wear: wm.WearParams | None = None) -> float:
-    """The fleet gain the twin's truth implies (true slip, true wear law, the truth model's design ratio) [-]."""
+    """The fleet gain the twin's truth implies (true slip, true wear law, the truth model's design ratio at each
+    machine's own yard friction) [-]."""
     from ..dutycycle import DutyCycle, Phase
     from .answer import MachineInputs, fleet_gain_samples
 
@@ -164,7 +171,8 @@ def true_fleet_gain(twin: FleetTwin, study, wear: wm.WearParams | None = None) -
     variant = f"{twin.truth['model']}/{twin.truth['contact']}"
     inputs = []
     for name, t in twin.truth["machines"].items():
-        day = DutyCycle((Phase("standstill", 60.0, t["omega"], t["mass"], t["mass"], 0.0, study.params.f, 1),))
+        f = t.get("yard_friction", study.params.f)  # each machine on its own yard
+        day = DutyCycle((Phase("standstill", 60.0, t["omega"], t["mass"], t["mass"], 0.0, f, 1),))
         ratio, _ = study.slip_ratios(day, t["design"], [study.baseline, study.improved], [variant])
         inputs.append(MachineInputs(name, t["design"], {variant: t["slip_per_auger_hour"]}, ratio,
                                     t["auger_share"], t["km_per_hour"], t["hours_per_day"]))

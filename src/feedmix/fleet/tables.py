@@ -115,11 +115,17 @@ def read_table(path, columns: dict, optional: dict | None = None) -> pd.DataFram
     return df
 
 
+#: Friction coefficients a machines table may give for a yard [-] (from ice, about 0.1, to dry concrete, about 1,
+#: with margin; assumed).
+YARD_FRICTION = (0.05, 1.5)
+
+
 def read_machines(path, designs) -> pd.DataFrame:
     """The fleet's machines: ``machine``, ``design`` (a known design), ``sensor_height_m`` [m] (NaN: the
-    definition's ``fusion.sensor_height``) and ``notes``."""
+    definition's ``fusion.sensor_height``), ``yard_friction`` [-] (the friction coefficient of the yard the
+    machine stands on while mixing; NaN: not known) and ``notes``."""
     df = read_table(path, {"machine": "name", "design": "text"},
-                    {"sensor_height_m": "optional number", "notes": "text"})
+                    {"sensor_height_m": "optional number", "yard_friction": "optional number", "notes": "text"})
     seen = {}
     for _, r in df.iterrows():
         if r["machine"] in seen:
@@ -133,6 +139,10 @@ def read_machines(path, designs) -> pd.DataFrame:
             raise InputFileError(path, f"sensor height {r['sensor_height_m']:g} m is not on a mixer wagon "
                                        "(expected 0-5 m above the mixer's centre of mass)", line=r["line"],
                                  column="sensor_height_m")
+        if not (YARD_FRICTION[0] <= r["yard_friction"] <= YARD_FRICTION[1]) and not math.isnan(r["yard_friction"]):
+            raise InputFileError(path, f"yard friction {r['yard_friction']:g} is not a friction coefficient of a "
+                                       f"tyre on a yard (expected {YARD_FRICTION[0]:g} to {YARD_FRICTION[1]:g}; "
+                                       "empty: not known)", line=r["line"], column="yard_friction")
     return df
 
 
