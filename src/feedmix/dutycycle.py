@@ -189,7 +189,7 @@ RAMP_NODES = 3
 #: own to this tolerance, relative to the ramp's mean and weighted by the piece's share of the ramp [-]
 #: (per wheel; with :data:`RAMP_DEPTH` it keeps G within 1 % of the transient day across the friction and
 #: auger-speed bands, tests/test_dutycycle.py and tests/benchmarks/bench_tyre.py).
-RAMP_TOL = 1e-3
+RAMP_TOL = 3e-3
 #: Deepest bisection of a piece (1/32 of the piece and less).
 RAMP_DEPTH = 5
 #: Points of the scan for regime changes along a ramp (then Brent's method on each sign change).

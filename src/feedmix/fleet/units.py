@@ -11,5 +11,6 @@ UNITS = {
     "auger_share": "1", "km_per_hour": "km h^-1", "last_hours": "h", "depth_last_mm": "mm", "depth_fitted_mm": "mm",
     "remaining_hours": "h", "remaining_hours_p05": "h", "remaining_hours_p95": "h", "remaining_days": "d",
     "remaining_days_p05": "d", "remaining_days_p95": "d", "k_a": "mm^3 J^-1", "L_bg": "km (or h)", "c": "1",
-    "density": "1",
+    "density": "1", "yard_friction": "1", "yard_friction_source": "", "ratio_improved_f_low": "1",
+    "ratio_improved_f_high": "1",
 }
