@@ -120,3 +120,16 @@ def test_a_wear_law_that_is_not_energy_wear_is_said(twin, fused, result):
     other = _assess(twin, Study(MixerParams(), WearParams(exponent=1.5), DAY), fused, 4)
     assert any(w.startswith("wear_law_not_energy: the study's wear law has exponent n = 1.5")
                for w in other.summary["warnings"])
+
+
+def test_every_fleet_warning_has_a_stable_kind():
+    from feedmix.fleet.assess import warning_kind
+    from feedmix.fleet.wearfit import K_A_UNCONSTRAINED, NOT_SEPARATED
+
+    assert warning_kind("background_mode: the tread readings prefer ...") == "background_mode"
+    assert warning_kind("k_a_varies_between_machines: the machines' wear rates ...") == "k_a_varies_between_machines"
+    assert warning_kind(f"{K_A_UNCONSTRAINED} (its 5-95 % interval ...") == "k_a_unconstrained"
+    assert warning_kind(f"{NOT_SEPARATED} from the background wear ...") == "not_separated"
+    assert warning_kind("machine M01: no fused logs; ...") == "machine"
+    assert warning_kind("k_a: the posterior presses on the upper end of its band") == "k_a_at_band_end"
+    assert warning_kind("Something else entirely") == "other"
