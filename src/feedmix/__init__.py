@@ -32,7 +32,18 @@ Pipeline and edges (the only code that touches storage)
     :mod:`feedmix.pipeline.executors`   local process pool or Dask
     :mod:`feedmix.datasets`             Parquet with units and provenance, atomic writes
     :mod:`feedmix.report`               formats a run's results as HTML, Markdown, PNG
-    :mod:`feedmix.cli`                  the ``feedmix`` command
+    :mod:`feedmix.cli`                  the ``feedmix`` command (also ``python -m feedmix``)
+
+Messages go to the :mod:`logging` logger ``feedmix`` (warnings at WARNING, progress lines at
+INFO, details at DEBUG); route or silence them as any library's, e.g.
+``logging.getLogger("feedmix").setLevel(logging.WARNING)``.
 """
 
+import logging as _logging
+
 __version__ = "0.1.0"
+"""The one version source (pyproject.toml reads it: ``[tool.setuptools.dynamic]``)."""
+
+# Library use: every message of a command or a pipeline run is a record of the ``feedmix`` logger
+# (:class:`feedmix.terminal.Echo` prints on top of it); silent unless the application configures logging.
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())

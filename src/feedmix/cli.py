@@ -2,7 +2,15 @@
 
 Every error caused by input (:class:`feedmix.errors.FeedmixError`, click's
 usage errors) ends as one line on stderr and exit code 2, without a
-traceback and without a partial output file.
+traceback and without a partial output file.  The exit codes
+(:data:`EXIT_CODES`, README "Exit codes"):
+
+0   done
+1   done, but the answer needs a look: ``pipeline status`` found a stage out of
+    date; ``simulate`` or ``fuse`` finished with warnings on its result
+2   bad input: an option, a file, a definition (nothing written)
+3   internal error: a bug in feedmix (the traceback is printed; please report it)
+130 interrupted (Ctrl-C)
 """
 
 from __future__ import annotations
@@ -15,6 +23,12 @@ import click
 from . import __version__
 from .errors import FeedmixError
 
+
+#: The exit codes of every command (the module docstring says when each occurs).
+EXIT_CODES = {"ok": 0, "attention": 1, "bad_input": 2, "internal_error": 3, "interrupted": 130}
+
+#: Commands whose finished stages survive an interruption (the next run resumes after them).
+_RESUMABLE = ("pipeline", "wear")
 
 #: Click's "no arguments: here is the help" (click >= 8.2), shown as click shows it.
 _HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
@@ -51,8 +65,24 @@ class _Group(click.Group):
             _click_error(exc)
             ctx.exit(exc.exit_code)
         except KeyboardInterrupt:
-            click.echo("feedmix: interrupted", err=True)
-            ctx.exit(130)
+            resumes = ("; the stages that finished are kept and the next run resumes after them"
+                       if ctx.invoked_subcommand in _RESUMABLE else "; nothing was written")
+            click.echo(f"feedmix: interrupted{resumes}", err=True)
+            ctx.exit(EXIT_CODES["interrupted"])
+        except (click.exceptions.Exit, click.exceptions.Abort, SystemExit):
+            raise
+        except BrokenPipeError:  # the reader went away (`feedmix docs model | head`): not an error
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+            ctx.exit(0)
+        except Exception:  # a bug, not the input: say so, distinctly from bad input (2)
+            import traceback
+
+            traceback.print_exc()
+            click.echo(f"feedmix: internal error (a bug in feedmix {__version__}, not in the input); "
+                       "please report it with the traceback above", err=True)
+            ctx.exit(EXIT_CODES["internal_error"])
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -63,6 +93,9 @@ def main():
     \b
     The main job:       feedmix pipeline run   (bundled definitions: feedmix pipeline list)
     Shell completion:   eval "$(_FEEDMIX_COMPLETE=bash_source feedmix)"   (zsh_source, fish_source)
+    Documentation:      feedmix docs            (the pages docs/NAME.md, shipped with the package)
+    Exit codes:         0 done, 1 done but needs a look (out of date, warnings), 2 bad input,
+                        3 internal error, 130 interrupted
     """
 
 
@@ -73,6 +106,20 @@ _CONFIG_OPT = click.option("--config", type=click.Path(dir_okay=False, path_type
 _SET_OPT = click.option("-S", "--set", "sets", multiple=True, metavar="TABLE.KEY=VALUE",
                         help="Override one value of the definition, e.g. -S mixer.m=3000 or -S wear.k_a=2e-4; "
                              "a bare KEY is mixer.KEY (repeatable).")
+
+
+_JSON_OPT = click.option("--json", "as_json", is_flag=True,
+                         help="Print the result as one JSON object on standard output instead of the text "
+                              "(messages stay on standard error).")
+
+
+def _print_json(obj: dict) -> None:
+    """A command's machine-readable result: one JSON object with the feedmix version, on standard output."""
+    import json
+
+    from .datasets import jsonable
+
+    click.echo(json.dumps({"feedmix_version": __version__, **obj}, indent=2, default=jsonable, allow_nan=False))
 
 
 def _verbosity(command):
@@ -92,7 +139,10 @@ def _definition(config, sets, require_cycle: bool = True):
     """The pipeline definition of every command: --config (or the default) with the -S overrides."""
     from .config import find_definition, load_config
 
-    cfg = load_config(find_definition(config), sets, require_cycle)
+    path = find_definition(config)
+    if config is not None and not Path(config).is_file():  # a name: say which file it found
+        click.echo(f"feedmix: definition {config} -> {path}", err=True)
+    cfg = load_config(path, sets, require_cycle)
     if require_cycle:  # what it says is about the duty cycle, which only these commands use
         _say_notes(cfg)
     return cfg
@@ -117,7 +167,7 @@ _CONTACT_CHOICES = ["sine", "rolling", "coulomb", "tyre"]
               help="Model variant (see README, 'Model variants').")
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
               help="Tyre contact law [default: the definition's study.contact, the tyre law: lateral stiffness "
-                   "and damping in series with a brush patch (docs/contact.md); sine: the paper's eq. (5)].")
+                   "and damping in series with a brush patch (`feedmix docs contact`); sine: the paper's eq. (5)].")
 @click.option("--duration", type=float, default=20.0, show_default=True, help="Simulated time [s].")
 @click.option("--rate", type=float, default=100.0, show_default=True, help="Output sample rate [Hz].")
 @click.option("--method", type=click.Choice(["auto", "transient"]), default="auto", show_default=True,
@@ -158,17 +208,17 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
     for text in res.warnings:
         echo.warn(text)
     if res.warnings:
-        click.get_current_context().exit(1)
+        click.get_current_context().exit(EXIT_CODES["attention"])
 
 
 @main.command(short_help="Print the paper reproduction table.")
 @click.option("--duration", type=float, default=20.0, show_default=True,
               help="Window from rest over which peak values are taken [s].")
 @click.option("--model", type=click.Choice(_MODEL_CHOICES), default="paper", show_default=True,
-              help="Model variant (see docs/model.md).")
+              help="Model variant (`feedmix docs model`).")
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default="sine", show_default=True,
               help="Tyre contact law: the paper's sine law, eq. (5), with which the paper computed the figures "
-                   "reproduced (whatever the definition's study.contact); tyre is docs/contact.md's.")
+                   "reproduced (whatever the definition's study.contact); tyre is `feedmix docs contact`'s.")
 @_CONFIG_OPT
 @_SET_OPT
 @click.option("--csv", "csv_out", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -205,7 +255,7 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
                                      "physicstoolbox", "arduino", "mapping"]),
               help="Logger format (auto: detected from the file's first lines).")
 @click.option("--map", "mapping", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="TOML column mapping for any other CSV (see docs/ingest.md).")
+              help="TOML column mapping for any other CSV (`feedmix docs ingest`).")
 @click.option("--axis", "axes", multiple=True, metavar="ROLE=[-]AXIS",
               help="Sensor axis of a vehicle axis, e.g. lateral=-y or lateral=y,vertical=z (repeatable).")
 @click.option("--rate", type=float, default=None,
@@ -250,17 +300,23 @@ def ingest(files, out, fmt, mapping, axes, rate, max_size, platform, quiet, verb
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Run folder: the study stages' datasets, wear_summary.json and gain_summary.json "
                    "(the layout of `feedmix pipeline run`; `feedmix report --out DIR` reports on it).")
+@_JSON_OPT
 @_verbosity
-def wear(config, sets, samples, seed, jobs, out, quiet, verbose):
+def wear(config, sets, samples, seed, jobs, out, as_json, quiet, verbose):
     """Tyre wear, life and the durability gain with its uncertainty: the pipeline's study stages."""
     from .pipeline import run
     from .pipeline.catalog import CATALOG
 
     extra = ([f"study.monte_carlo_samples={samples}"] if samples is not None else []) + \
             ([f"study.seed={seed}"] if seed is not None else [])
-    run(config, out, [*sets, *extra], jobs=jobs, only=("simulate", "wear", "gain"), echo=_echo(quiet, verbose))
+    run(config, out, [*sets, *extra], jobs=jobs, only=("simulate", "wear", "gain"),
+        echo=_echo(quiet or as_json, verbose))
     ws = CATALOG["wear_summary"].load(out)
     gs = CATALOG["gain_summary"].load(out)
+    if as_json:  # the run folder's own summaries and the tyre table, as written (docs/outputs.md)
+        _print_json({"run_folder": str(out), "tyres": CATALOG["tyres"].load(out).to_dict(orient="records"),
+                     "wear_summary": ws, "gain_summary": gs})
+        return
     c = ws["comparison"]
     for _, r in CATALOG["tyres"].load(out).iterrows():
         click.echo(f"{r['design']:>9s} tyre {r['tyre']}: slip {r['slip_energy_day'] / 1e6:7.2f} MJ/day, "
@@ -289,8 +345,9 @@ def wear(config, sets, samples, seed, jobs, out, quiet, verbose):
 @_CONFIG_OPT
 @_SET_OPT
 @click.option("--design", default=None, help="Design the tyres were measured on (default: calibration.design).")
+@_JSON_OPT
 @_verbosity
-def calibrate(csv_file, config, sets, design, quiet, verbose):
+def calibrate(csv_file, config, sets, design, as_json, quiet, verbose):
     """Fit the abradability k_a to measured tread depths and re-run the gain with it."""
     from .iotools import read_tread_csv
     from .study import Study
@@ -301,6 +358,11 @@ def calibrate(csv_file, config, sets, design, quiet, verbose):
     fit, refit = result.fit, result.comparison
     held = (f"{cfg.wear.L_bg_km:g} km (= {fit.L_bg_hours:.4g} h at the day's {study.km_per_hour():.3g} km/h)"
             if study.background == "distance" else f"{fit.L_bg_hours:g} h")
+    if as_json:  # the keys of wear_summary.json's calibration and comparison (docs/outputs.md)
+        _print_json({"tread_csv": str(csv_file), "design": cfg.calibration["design"], "model": study.model,
+                     "calibration": result.to_dict(), "source": result.source,
+                     "comparison": refit.summary() if refit else None})
+        return
     band = (f" [outside its study band {result.k_a_band[0]:.3g}..{result.k_a_band[1]:.3g} mm^3/J]"
             if result.outside_band else "")
     click.echo(f"k_a = {fit.k_a:.4g} +- {fit.k_a_std:.2g} mm^3/J (1 sigma){band} from {fit.n} measurements on "
@@ -395,14 +457,23 @@ def pipeline_list():
 
 @pipeline.command("status", short_help="Say which stages are out of date, and why.")
 @_pipeline_options
+@_JSON_OPT
 @_verbosity
-def pipeline_status(config, out, sensors, sets, quiet, verbose):
+def pipeline_status(config, out, sensors, sets, as_json, quiet, verbose):
     """Say for each stage whether it is up to date and, if not, why; exit code 1 when any is out of date."""
+    from .config import find_definition
     from .pipeline import status
 
     root, plans = status(config, out, sets, sensors)
-    click.echo(f"run folder {root}")
     stale = [p for p in plans if p.enabled and not p.up_to_date]
+    if as_json:
+        _print_json({"definition": str(find_definition(config)), "run_folder": str(root), "up_to_date": not stale,
+                     "stages": [{"name": p.name, "enabled": p.enabled, "up_to_date": bool(p.enabled and p.up_to_date),
+                                 "reasons": list(p.reasons)} for p in plans]})
+        if stale:
+            click.get_current_context().exit(EXIT_CODES["attention"])
+        return
+    click.echo(f"definition {find_definition(config)}, run folder {root}")
     for p in plans:
         if not p.enabled:
             click.echo(f"  {p.name:<10s} {p.reasons[0] if p.reasons else 'skipped'}")
@@ -413,7 +484,7 @@ def pipeline_status(config, out, sensors, sets, quiet, verbose):
             for r in p.reasons[1:]:
                 click.echo(f"  {'':<9s}   {r}")
     if stale:  # as `make -q` and `dvc status`: scripts and CI see that something is out of date
-        click.get_current_context().exit(1)
+        click.get_current_context().exit(EXIT_CODES["attention"])
 
 
 def _toml_str(value) -> str:
@@ -430,13 +501,13 @@ def _toml_str(value) -> str:
 @click.option("--config", type=click.Path(dir_okay=False, path_type=Path), default=None, metavar="FILE|NAME",
               help="Pipeline definition whose [mixer], [designs] and [fusion] apply; without it the paper's "
                    "parameters and no default sensor height (a log's height is never guessed).")
-@click.option("--calibrate", is_flag=True, help="Fit C2 and f by maximum likelihood first (docs/fusion.md).")
+@click.option("--calibrate", is_flag=True, help="Fit C2 and f by maximum likelihood first (`feedmix docs fusion`).")
 @click.option("--model", type=click.Choice(["paper", "coupled"]), default=None,
               help="Model the filter linearises (default: fusion.model, paper).")
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
               help="Contact law the filter linearises [default: fusion.contact, else the study's law "
                    "(study.contact, the tyre law: its patch held stuck standing, the rolling law driving; "
-                   "docs/fusion.md)].")
+                   "`feedmix docs fusion`)].")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Output folder for fusion.parquet and fusion.json.")
 @_verbosity
@@ -445,7 +516,7 @@ def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, ou
     from .config import find_definition, load_config
     from .designs import get_design
     from .errors import InputFileError
-    from .fusion.io import fuse_file
+    from .fusion.io import _large_allocations_by_mmap, fuse_file
     from .pipeline.store import lock_if_run_folder, refuse_foreign_outputs
 
     cfg = load_config(find_definition(config) if config else None, sets, require_cycle=False)
@@ -454,6 +525,7 @@ def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, ou
         settings = settings.replace(sensor_height=float(sensor_height))
     settings = settings.replace(**{k: v for k, v in (("model", model), ("contact", contact)) if v is not None})
     refuse_foreign_outputs(out, ["fusion.parquet", "fusion.json"])  # about --out, not the log: before the try
+    _large_allocations_by_mmap()  # process-wide: this process is the command's own (fuse_file leaves it alone)
     try:
         with lock_if_run_folder(out):
             res, paths = fuse_file(log, cfg.params, get_design(design, cfg.designs), settings, out,
@@ -473,7 +545,7 @@ def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, ou
         click.echo(f"feedmix: warning: {w}", err=True)
     if res.diverged or s.get("checks_failed"):
         # a result that may be wrong beyond its interval: never a silent success
-        click.get_current_context().exit(1)
+        click.get_current_context().exit(EXIT_CODES["attention"])
 
 
 @main.command(short_help="Rebuild the report of a run folder.")
@@ -487,6 +559,39 @@ def report(out, quiet, verbose):
     echo = _echo(quiet, verbose)
     paths = rebuild_report(out, progress=lambda done, total: echo.progress("report", done, total))
     click.echo(f"wrote {out / 'report.html'}, {out / 'report.md'} and {len(paths) - 2} figures in {out / 'figures'}")
+
+
+@main.command(short_help="Show a documentation page (model, contact, fusion, ingest, fleet, outputs).")
+@click.argument("page", required=False, metavar="[PAGE]")
+def docs(page):
+    """Print one of the documentation pages shipped with feedmix, or list them without PAGE.
+
+    PAGE is a page's name (``contact``), its file (``contact.md``) or the path the messages
+    give (``docs/contact.md``); ``readme`` is the README.
+    """
+    from .config import bundled_dir
+
+    pages = {p.stem: p for p in sorted((bundled_dir() / "docs").glob("*.md"))}
+    if page is None:
+        for name, path in pages.items():
+            title = next((ln.lstrip("# ").strip() for ln in path.read_text(encoding="utf-8").splitlines()
+                          if ln.startswith("#")), "")
+            click.echo(f"{name:<9s} {title}")
+        click.echo(f"{'readme':<9s} the README: set-up, commands, outputs, exit codes")
+        return
+    name = Path(page).stem.lower()
+    if name == "readme":
+        from importlib.metadata import PackageNotFoundError, metadata
+
+        try:
+            text = metadata("feedmix").get_payload() or metadata("feedmix")["Description"]
+        except PackageNotFoundError:  # pragma: no cover - running from a source tree without metadata
+            text = None
+        click.echo_via_pager(text) if text else click.echo("the README is not in this installation's metadata")
+        return
+    if name not in pages:
+        raise click.BadParameter(f"no page {page!r}; pages: {', '.join([*pages, 'readme'])}", param_hint="PAGE")
+    click.echo_via_pager(pages[name].read_text(encoding="utf-8"))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -510,9 +510,11 @@ def load_config(path: str | Path | None, overrides=(), require_cycle: bool = Tru
 
     ``require_cycle=False`` accepts a definition without a working day (the
     commands that simulate or fuse one design need only [mixer] and [designs]); ``path=None``
-    starts from an empty definition (every default) for the overrides.
+    starts from an empty definition (every default) for the overrides; a ``path`` that is no file
+    is a definition's name (``load_config("default")``), found as ``--config NAME`` is:
+    :func:`find_definition`.
     """
-    path = Path(path) if path is not None else None
+    path = (Path(path) if Path(path).is_file() else find_definition(path)) if path is not None else None
     raw = read_with_base(path) if path is not None else {}
     if isinstance(raw.get("pipeline"), dict):
         bad = set(raw["pipeline"]) - PIPELINE_KEYS
@@ -588,9 +590,11 @@ def bundled_definitions() -> dict[str, Path]:
 
 
 def find_definition(name: str | Path | None) -> Path:
-    """The definition ``--config`` names: a file, else a bundled definition by name (``coupled``, ``coupled.toml``).
+    """The definition ``--config`` names: a file, else a definition by name (``coupled``, ``coupled.toml``).
 
-    Without a name: ``pipelines/default.toml`` in the current folder, else the bundled default.
+    A name is ``pipelines/NAME.toml`` in the current folder when it exists (a checkout's edited copy),
+    else the bundled definition of that name.  Without a name: ``pipelines/default.toml`` in the
+    current folder, else the bundled default.
     """
     if name is None:
         return default_config_path()
@@ -599,6 +603,9 @@ def find_definition(name: str | Path | None) -> Path:
         return path
     bundled = bundled_definitions()
     key = path.stem if path.suffix == ".toml" and path.parent == Path(".") else str(name)
+    local = Path("pipelines") / f"{key}.toml"
+    if "/" not in key and "\\" not in key and local.is_file():
+        return local
     if key in bundled:
         return bundled[key]
     from .errors import InputFileError

@@ -2,10 +2,15 @@
 
 :class:`Echo` writes lines at three verbosities (``-q`` errors and warnings
 only, default, ``-v`` details), warnings with a ``warning:`` prefix, and the
-progress of long work:
+progress of long work.  It sits on top of :mod:`logging`: every line and
+warning is also a record of the ``feedmix`` logger (details at DEBUG, lines at
+INFO, warnings at WARNING), so a library user routes or silences them as any
+library's; verbosity -2 prints nothing and leaves the messages to the logger.
+Progress:
 
 * on a terminal, one bar redrawn in place with the percentage and the time
-  left (ETA);
+  left (ETA, once it means something: :data:`ETA_MIN_FRACTION` of the work
+  done and :data:`ETA_MIN_SECONDS` elapsed);
 * off a terminal (a pipe, a log file, CI) or with ``TERM=dumb``, no escape
   codes: a plain line at a steady pace, every ``interval`` seconds or every
   10 %, whichever comes first, with the percentage and the ETA.
@@ -22,9 +27,21 @@ True
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import time
+
+LOG = logging.getLogger("feedmix")
+"""The package's logger: every line an :class:`Echo` prints is also one of its records."""
+
+#: No time left is estimated before this share of the work is done: the first units (imports, a
+#: numba compilation, a pool's start) run at a rate that says nothing about the rest.
+ETA_MIN_FRACTION = 0.1
+#: ... nor before the task has run this long [s].
+ETA_MIN_SECONDS = 2.0
+#: An estimate below this is not shown ("ETA 0 s" at 13 % says nothing) [s].
+ETA_MIN_SHOWN = 1.0
 
 
 def _duration(seconds: float) -> str:
@@ -45,7 +62,8 @@ class Echo:
     Parameters
     ----------
     verbosity : int
-        -1 quiet (errors and warnings only), 0 normal, 1 verbose.
+        -2 silent (only the ``feedmix`` logger's records), -1 quiet (errors and warnings
+        only), 0 normal, 1 verbose.
     stream : file, optional
         Where to write; standard error by default (standard output stays for results).
     interval : float
@@ -65,10 +83,9 @@ class Echo:
         self._task = None  # (prefix, started, last printed time, last printed decile)
 
     def line(self, text: str, level: int = 0) -> None:
-        """Print ``text`` when the verbosity is at least ``level``."""
-        if self.verbosity >= level:
-            self._clear()
-            print(text, file=self.stream, flush=True)
+        """Print ``text`` when the verbosity is at least ``level``; log it in any case."""
+        LOG.log(logging.DEBUG if level > 0 else logging.INFO, text.strip())
+        self._print(text, level)
 
     def detail(self, text: str) -> None:
         """A detail line, shown with ``-v``."""
@@ -76,7 +93,13 @@ class Echo:
 
     def warn(self, text: str) -> None:
         """A warning: shown at every verbosity, ``-q`` included."""
-        self.line(f"feedmix: warning: {text}", level=-1)
+        LOG.warning(text)
+        self._print(f"feedmix: warning: {text}", -1)
+
+    def _print(self, text: str, level: int) -> None:
+        if self.verbosity >= level and self.verbosity > -2:
+            self._clear()
+            print(text, file=self.stream, flush=True)
 
     def progress(self, prefix: str, done: int, total: int) -> None:
         """Report ``done`` of ``total`` units of the task named ``prefix``."""
@@ -87,8 +110,10 @@ class Echo:
             self._task = [prefix, now, now, -1]
         started = self._task[1]
         frac = min(1.0, done / total)
-        rate = done / (now - started) if now > started and done else 0.0
-        eta = f", ETA {_duration((total - done) / rate)}" if rate > 0 and done < total else ""
+        eta = ""
+        if done < total and frac >= ETA_MIN_FRACTION and now - started >= ETA_MIN_SECONDS:
+            left = (total - done) / (done / (now - started))
+            eta = f", ETA {_duration(left)}" if left >= ETA_MIN_SHOWN else ""
         text = f"{prefix} ... {frac * 100:.0f} % ({done}/{total}){eta}"
         if self.tty:
             width = 30

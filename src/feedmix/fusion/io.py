@@ -127,9 +127,11 @@ def fuse_file(log_path, params, design, settings: FusionSettings, out_dir, calib
     calibrate : bool
         Fit C2 and f by maximum likelihood first.
 
-    Nothing is written when the input is bad (a :class:`FeedmixError` is raised first).
+    Nothing is written when the input is bad (a :class:`FeedmixError` is raised first).  The
+    process's settings are left as they were: NumPy's huge-page switch is restored, and the C
+    allocator's thresholds, which mallopt cannot read back, are not touched (``feedmix fuse``, whose
+    process is its own, sets them first: :func:`_large_allocations_by_mmap`).
     """
-    _large_allocations_by_mmap()
     huge = _huge_pages(False)
     try:
         log = read_log(log_path)
