@@ -265,7 +265,20 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
         raise ConfigError(f"{where}: sensors.platform = {sensors['platform']!r}; expected \"ios\" or \"android\"")
     if sensors["design"] not in designs:
         raise ConfigError(f"{where}: sensors.design = {sensors['design']!r} is not a design")
+    _refuse_unit_slips(raw, params, wear, where)
     return cfg
+
+
+def _refuse_unit_slips(raw: dict, params, wear, where: str) -> None:
+    """A [mixer] or [wear] value far outside its plausible band, as typed in another unit: one line naming it.
+
+    Checked last, so a value that breaks the model (a mixture heavier than the hopper) is said as such.
+    """
+    for obj, table in ((params, "mixer"), (wear, "wear")):
+        for name in raw.get(table, {}):
+            slip = type(obj).unit_slip(name, float(getattr(obj, name)))
+            if slip:
+                raise ConfigError(f"{where} [{table}] {name}: {slip}")
 
 
 def _check_fleet(cfg: Config, where: str) -> None:

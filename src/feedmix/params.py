@@ -52,6 +52,11 @@ def param_field(default, unit, source, *, lo=None, hi=None, lo_open=False, assum
     )
 
 
+#: A value more than this factor beyond its parameter's plausible band is refused as a unit slip
+#: (a tread depth of 16 for 0.016 m is 800 beyond; the study's widest band, k_a's, spans a factor 100).
+UNIT_SLIP_FACTOR = 100.0
+
+
 class ParamSet:
     """Base of the immutable, validated parameter sets (mixer, wear).
 
@@ -117,6 +122,25 @@ class ParamSet:
             parts.append(f"<= {md['hi']:g}")
         rng = " and ".join(parts)
         return f"a number in {md['unit']}" + (f", {rng}" if rng else "")
+
+    @classmethod
+    def unit_slip(cls, name: str, value: float, factor: float = UNIT_SLIP_FACTOR) -> str | None:
+        """Why ``value`` looks typed in another unit, or None.
+
+        A value more than ``factor`` beyond its plausible band (the default value where the parameter
+        has no band) is far from anything the study means, as 16 for a tread depth of 0.016 m: the
+        message names the unit the parameter is in.  Zero and parameters without a reference value
+        are not judged.
+        """
+        md = cls.spec(name)
+        lo, hi = md["plausible"] or (md["default"], md["default"])
+        if value == 0 or lo <= 0 or hi <= 0:
+            return None
+        if lo / factor <= abs(value) <= hi * factor:
+            return None
+        band = f"{lo:g}-{hi:g} {md['unit']}" if md["plausible"] else f"the default {hi:g} {md['unit']}"
+        return (f"{value:g} {md['unit']} lies more than a factor {factor:g} from {band}: {name} is in "
+                f"{md['unit']} (was the value meant in another unit?)")
 
     @classmethod
     def _unknown_message(cls, name: str) -> str:

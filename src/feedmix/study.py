@@ -70,6 +70,10 @@ PAPER_SERIES = (20.0, 100.0)
 PAPER_PHASE = "paper"
 
 #: Units of the study tables' columns.
+#: The unit of a column whose rows carry their own unit in the column ``unit`` (the sensitivity table).
+ROW_UNIT = "per row: column unit"
+
+#: Units of the study tables' columns; a sampled parameter's column ``<table>_<name>`` has its parameter's.
 UNITS = {
     "design": "", "phase": "", "parameter": "", "unit": "", "failure": "",
     "duration": "s", "slip_energy": "J", "tread_loss": "m", "repeats": "1", "tyre": "1",
@@ -77,8 +81,7 @@ UNITS = {
     "slip_energy_day": "J", "mean_slip_power": "W", "tread_loss_day": "m", "slip_tread_loss_day": "m",
     "life_hours": "h", "life_days": "d", "mixer_share": "1", "gain": "1",
     "life_baseline": "h", "life_improved": "h", "share": "1", "ratio": "1",
-    "wear_k_a": "mm^3 J^-1", "wear_L_bg": "h", "mixer_f": "1", "mixer_m": "kg", "mixer_omega": "rad s^-1",
-    "default": "", "low": "", "high": "", "gain_default": "1", "gain_low": "1", "gain_high": "1", "swing": "1",
+    "default": ROW_UNIT, "low": ROW_UNIT, "high": ROW_UNIT, "gain_default": "1", "gain_low": "1", "gain_high": "1", "swing": "1",
     "mass": "kg", "omega": "rad s^-1", "V": "m s^-1", "f": "1", "seconds": "s", "rate": "Hz",
     "peak_x2": "m", "peak_phi": "rad", "peak_a2": "m s^-2", "window_slip_power": "W",
     "phase_slip_power": "W", "max_wheel_asymmetry": "m",
@@ -87,9 +90,22 @@ UNITS = {
 }
 
 
+def _param_unit(column: str) -> str:
+    """The unit of a sampled parameter's column ``<table>_<name>`` (``wear_L_bg_km`` -> ``km``); '' if none."""
+    table, _, name = column.partition("_")
+    cls = {"mixer": MixerParams, "wear": WearParams}.get(table)
+    return cls.spec(name)["unit"] if cls is not None and name in cls.names() else ""
+
+
 def units_for(df: pd.DataFrame) -> dict:
-    """Units of a study table's columns (durations of phases in s)."""
-    return {c: ("s" if c.startswith("duration_") else UNITS.get(c, "")) for c in df.columns}
+    """Units of a study table's columns (durations of phases in s, sampled parameters in their own unit)."""
+    return {c: ("s" if c.startswith("duration_") else UNITS.get(c) or _param_unit(c)) for c in df.columns}
+
+
+def with_units(df: pd.DataFrame, units: Mapping | None = None) -> pd.DataFrame:
+    """``df`` with its columns' units in ``df.attrs["units"]`` (as a Parquet file read back has them); returns ``df``."""
+    df.attrs["units"] = {c: u for c, u in (units_for(df) if units is None else units).items() if c in df.columns}
+    return df
 
 
 # ------------------------------------------------------------------------------------------- results
@@ -135,6 +151,10 @@ class Comparison:
     claim: tuple = PAPER_CLAIM
     meta: dict = field(default_factory=dict)
 
+    def __post_init__(self):  # units in memory, as a Parquet file read back has them (df.attrs["units"])
+        with_units(self.phases)
+        with_units(self.tyres)
+
     def summary(self) -> dict:
         """The headline numbers as a plain dictionary (the ``comparison`` of ``wear_summary.json``)."""
         return {"gain": self.gain, "ratio": self.ratio, "share": self.share,
@@ -157,6 +177,9 @@ class MonteCarlo:
     samples: pd.DataFrame
     claim: tuple = PAPER_CLAIM
 
+    def __post_init__(self):  # units in memory, as a Parquet file read back has them (df.attrs["units"])
+        with_units(self.samples)
+
     def summary(self) -> dict:
         """Median and 5-95 % interval of G and the claim check (``gain_summary.json``)."""
         return summarize(self.samples, self.claim)
@@ -171,6 +194,9 @@ class Sensitivity:
     """
 
     table: pd.DataFrame
+
+    def __post_init__(self):  # units in memory, as a Parquet file read back has them (df.attrs["units"])
+        with_units(self.table)
 
     def largest(self) -> dict:
         """The parameter that moves G most: name, low and high gain [-]."""
@@ -286,6 +312,9 @@ class ContactComparison:
     table: pd.DataFrame
     margins: pd.DataFrame
 
+    def __post_init__(self):  # units in memory, as a Parquet file read back has them (df.attrs["units"])
+        with_units(self.table)
+
     def summary(self) -> dict:
         """G, s, r per law and the smallest margin per design (plain numbers)."""
         laws = {str(r["contact"]): {k: (bool(r[k]) if k == "study_law" else float(r[k]))
@@ -319,6 +348,10 @@ class GainMap:
     table: pd.DataFrame
     lines: pd.DataFrame
     contact: str
+
+    def __post_init__(self):  # units in memory, as a Parquet file read back has them (df.attrs["units"])
+        with_units(self.table)
+        with_units(self.lines)
 
 
 #: The laws :meth:`Study.contact_comparison` sets side by side (the study's own law is added).

@@ -153,7 +153,7 @@ def tyre_answers(machines: list[MachineInputs], readings: pd.DataFrame, samples:
         rh, rd, dl = interval_stats(remaining), interval_stats(days), interval_stats(d_last * 1e3)
         last_date = g.loc[last, "date"]
         rows.append({"machine": machine, "tyre": g["tyre"].iloc[0], "wheel": int(wheel), "readings": len(g),
-                     "last_reading": str(last_date), "last_hours": float(g.loc[last, "hours"]),
+                     "last_reading": last_date, "last_hours": float(g.loc[last, "hours"]),
                      "depth_last_mm": float(g.loc[last, "depth_mm"]), "depth_fitted_mm": dl["median"],
                      "remaining_hours": rh["median"], "remaining_hours_p05": rh["p05"],
                      "remaining_hours_p95": rh["p95"], "remaining_days": rd["median"],
@@ -162,12 +162,13 @@ def tyre_answers(machines: list[MachineInputs], readings: pd.DataFrame, samples:
     return pd.DataFrame(rows)
 
 
-def _date_after(date, days: float) -> str:
+def _date_after(date, days: float):
+    """The date ``days`` [d] after ``date`` (a :class:`datetime.date`, stored as a Parquet date); None beyond a century."""
     import datetime as dt
 
     if not math.isfinite(days) or days > 365 * 100:
-        return ""
-    return str(date + dt.timedelta(days=float(days)))
+        return None
+    return date + dt.timedelta(days=float(days))
 
 
 def gain_map(machines: list[MachineInputs], baseline: str, improved: str, k_axis, l_axis, variant: str,

@@ -30,6 +30,7 @@ from ..dutycycle import DutyCycle, Phase
 from . import answer as ans
 from .duty import MeasuredCycle, measured_cycle
 from .tables import usage_at_readings
+from .units import UNITS
 from .wearfit import exposures, fit_wear_law
 
 #: Length of the stand-in day the model ratios are computed on [s] (phases weighted by their measured shares;
@@ -64,6 +65,12 @@ class FleetResult:
     segments: pd.DataFrame
     gain_map: pd.DataFrame
     summary: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        """Units in memory (``df.attrs["units"]``), L_bg's by the run's background mode (km or h)."""
+        units = {**UNITS, "L_bg": self.summary.get("L_bg_unit", UNITS["L_bg"])}
+        for df in (self.machines, self.tyres, self.posterior, self.prior, self.segments, self.gain_map):
+            df.attrs["units"] = {c: units.get(c, "") for c in df.columns}
 
 
 def measured_day(mc: MeasuredCycle, f: float, mass: float, drive_speed: float) -> DutyCycle:

@@ -1,4 +1,8 @@
-"""Units of the fleet datasets' columns (``datasets/fleet_*``); L_bg is in km, or h with background per hour."""
+"""Units of the fleet datasets' columns (``datasets/fleet_*``).
+
+L_bg is in km with background wear per distance (``study.background = "distance"``, the default) and in
+h per hour: :class:`feedmix.fleet.assess.FleetResult` puts the run's own in its tables' ``attrs["units"]``.
+"""
 
 UNITS = {
     "machine": "", "design": "", "tyre": "", "variant": "", "log": "", "kind": "", "motion": "", "sources": "",
@@ -10,6 +14,6 @@ UNITS = {
     "life_improved_hours": "h", "gain": "1", "gain_p05": "1", "gain_p95": "1", "hours_per_day": "h d^-1",
     "auger_share": "1", "km_per_hour": "km h^-1", "last_hours": "h", "depth_last_mm": "mm", "depth_fitted_mm": "mm",
     "remaining_hours": "h", "remaining_hours_p05": "h", "remaining_hours_p95": "h", "remaining_days": "d",
-    "remaining_days_p05": "d", "remaining_days_p95": "d", "k_a": "mm^3 J^-1", "L_bg": "km (or h)", "c": "1",
+    "remaining_days_p05": "d", "remaining_days_p95": "d", "k_a": "mm^3 J^-1", "L_bg": "km", "c": "1",
     "density": "1",
 }

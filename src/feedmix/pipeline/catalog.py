@@ -112,11 +112,16 @@ class Dataset:
 
     # ------------------------------------------------------------------------------------ save
     def _units(self, df: pd.DataFrame) -> dict:
+        """The columns' units: the entry's own (or the study's), a frame's ``attrs["units"]`` taking precedence
+        (a unit only the run knows, e.g. the fleet's L_bg in km or h)."""
         if self.units is None:
             from ..study import units_for
 
-            return units_for(df)
-        return {c: self.units.get(c, "") for c in df.columns}
+            base = units_for(df)
+        else:
+            base = {c: self.units.get(c, "") for c in df.columns}
+        known = df.attrs.get("units") or {}
+        return {c: known.get(c) or base[c] for c in df.columns}
 
     def save(self, root: Path, data, provenance: dict) -> None:
         """Write ``data`` under ``root`` (a staging folder) in this entry's layout."""
