@@ -93,6 +93,8 @@ def test_wear_writes_tables_and_prints_claim_check(tmp_path):
     (["-S", "duty_cycle.phases=[]"], "the phase list is empty"),
     (["-S", "bogus.x=1"], "unknown table 'bogus'"),
     (["-S", "study.seed=\"one\""], "study.seed = 'one' has the wrong type"),
+    # 16 m for 0.016 m: refused as a unit slip, naming the unit the parameter is in
+    (["-S", "wear.tread_depth=16"], "tread_depth: 16 m lies more than a factor 100 from 0.012-0.02 m: tread_depth is in m"),
 ])
 def test_wear_bad_config_one_line_exit_2_nothing_written(tmp_path, sets, pattern):
     out = tmp_path / "w"
@@ -147,3 +149,102 @@ def test_fuse_contact_and_model_are_checked_choices(tmp_path):
               "--out", str(tmp_path / "o"))
     assert res.exit_code == 2 and "fusion.contact=foo" in res.output and "known laws" in res.output
     assert not (tmp_path / "o").exists()
+
+
+# ------------------------------------------------------------------------------ exit codes, --json, docs
+
+
+def test_exit_codes_are_distinct_and_documented(monkeypatch):
+    """0 done, 1 needs a look, 2 bad input, 3 internal error, 130 interrupted; README lists them all."""
+    from pathlib import Path
+
+    import feedmix.cli as cli
+
+    assert cli.EXIT_CODES == {"ok": 0, "attention": 1, "bad_input": 2, "internal_error": 3, "interrupted": 130}
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Exit codes", 1)[1].split("\n## ", 1)[0]
+    for code in cli.EXIT_CODES.values():
+        assert f"| {code} |" in section, code
+
+    def boom(*a, **k):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr("feedmix.reproduction.reproduction_table", boom)
+    res = run("paper", "--duration", "1")
+    assert res.exit_code == 3, res.output
+    assert "internal error" in res.output and "ZeroDivisionError" in res.output
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("feedmix.pipeline.run", interrupt)
+    res = run("pipeline", "run", "--out", "unused")
+    assert res.exit_code == 130 and "the next run resumes" in res.output
+
+
+def test_pipeline_status_json_and_exit_1_when_out_of_date(tmp_path):
+    res = CliRunner().invoke(main, ["pipeline", "status", "--config", "pipelines/default.toml", "--out",
+                                    str(tmp_path / "none"), "--json"])
+    assert res.exit_code == 1, res.output  # nothing ran yet: every stage out of date
+    doc = json.loads(res.stdout)
+    assert doc["feedmix_version"] and doc["up_to_date"] is False
+    assert doc["definition"].endswith("default.toml")
+    names = [s["name"] for s in doc["stages"]]
+    assert names[:3] == ["simulate", "wear", "gain"] and all(not s["up_to_date"] for s in doc["stages"])
+
+
+def test_calibrate_json():
+    res = CliRunner().invoke(main, ["calibrate", "data/tread_depths_example.csv", "--config", "pipelines/default.toml",
+                                    "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["calibration"]["k_a"] > 0 and doc["calibration"]["n"] > 0
+    assert set(doc["comparison"]) >= {"gain", "share", "ratio"}
+
+
+def test_docs_command_lists_and_prints_the_shipped_pages():
+    res = run("docs")
+    assert res.exit_code == 0 and "contact" in res.output and "fleet" in res.output
+    res = run("docs", "docs/contact.md")  # the form the messages give
+    assert res.exit_code == 0 and res.output.startswith("# The tyre contact law")
+    res = run("docs", "nope")
+    assert res.exit_code == 2 and "pages: contact" in res.output
+
+
+def test_help_texts_name_no_docs_file():
+    """An installed user has no docs/ folder: the help names `feedmix docs PAGE` instead."""
+    import re
+
+    from feedmix.cli import main as group
+
+    def walk(cmd, path):
+        yield path, cmd
+        for name, sub in getattr(cmd, "commands", {}).items():
+            yield from walk(sub, [*path, name])
+
+    for path, _ in walk(group, []):
+        if path == ["docs"]:  # its help explains that it takes the docs/NAME.md the messages name
+            continue
+        res = run(*path, "--help")
+        assert res.exit_code == 0, path
+        assert not re.search(r"docs/[a-z]+\.md", res.output.replace("docs/NAME.md", "")), (path, res.output)
+
+
+def test_python_dash_m_feedmix(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    res = subprocess.run([sys.executable, "-m", "feedmix", "--version"], capture_output=True, text=True, env=env,
+                         cwd=tmp_path)
+    assert res.returncode == 0 and res.stdout.startswith("feedmix, version "), res.stderr
+
+
+def test_config_name_prefers_the_local_pipelines_file(tmp_path, monkeypatch):
+    (tmp_path / "pipelines").mkdir()
+    (tmp_path / "pipelines" / "coupled.toml").write_text("[mixer]\nm = 3100\n")
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(main, ["paper", "--config", "coupled", "--duration", "0.5"])
+    assert res.exit_code == 0, res.output
+    assert "definition coupled -> pipelines/coupled.toml" in res.stderr

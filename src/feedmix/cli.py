@@ -566,8 +566,8 @@ def report(out, quiet, verbose):
 def docs(page):
     """Print one of the documentation pages shipped with feedmix, or list them without PAGE.
 
-    PAGE is a page's name (``contact``), its file (``contact.md``) or the path the messages
-    give (``docs/contact.md``); ``readme`` is the README.
+    PAGE is a page's name (contact), its file (contact.md) or the path the messages give
+    (docs/contact.md); readme is the README.
     """
     from .config import bundled_dir
 
