@@ -37,3 +37,19 @@ def test_check_names_undeclared_and_missing_keys():
     problems = check("wear_summary", {"comparison": {"k_a_for_claim": {"0.16": 1e-3}}})
     assert not any("k_a_for_claim" in p for p in problems)
     assert "wear_summary: missing key 'comparison.gain'" in problems
+
+
+def test_every_document_is_stamped_with_version_and_a_schema_reference_that_exists():
+    from pathlib import Path
+
+    from feedmix import __version__
+    from feedmix.outputs import DOCUMENTS, check, stamp
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    for name in DOCUMENTS:
+        doc = stamp(name, {})
+        assert doc["feedmix_version"] == __version__
+        file, anchor = doc["schema"].split("#")
+        assert file == "docs/outputs.md" and f'<a id="{anchor}"></a>' in text, name
+        assert not [p for p in check(name, doc) if "not declared" in p], name
+    assert stamp("fusion", {"feedmix_version": "0.0.9"})["feedmix_version"] == "0.0.9"  # a document's own kept

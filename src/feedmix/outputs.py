@@ -379,8 +379,21 @@ provenance | object | | stage, log, design, definition and its hash, source file
 provenance.<field> | any | | one of them | in fusion/<log>.json
 """)
 
+#: Keys of every document: who wrote it and where its keys are declared (:func:`stamp`).  Not required
+#: when read, so the run folders of earlier versions stay readable.
+COMMON = _rows("""
+feedmix_version | str | | the feedmix version that wrote it | in every document this version writes
+schema | str | | where its keys are declared: docs/outputs.md#<catalog name> (`feedmix docs outputs`) | in every document this version writes
+""")
+
+
+def _with_common(keys: tuple) -> tuple:
+    have = {k.path for k in keys}
+    return tuple(keys) + tuple(k for k in COMMON if k.path not in have)
+
+
 #: The published JSON documents, by catalog name.
-DOCUMENTS = {d.name: d for d in (
+DOCUMENTS = {d.name: Document(d.name, d.file, d.about, _with_common(d.keys)) for d in (
     Document("wear_summary", "wear_summary.json", "the headline: the comparison, calibration, parameters, day", WEAR),
     Document("gain_summary", "gain_summary.json", "the Monte Carlo of G and the largest swing", GAIN),
     Document("contact_summary", "contact_summary.json", "G under each contact law, breakaway margins, gain map",
@@ -451,6 +464,18 @@ def check(name: str, data: dict) -> list[str]:
     return problems
 
 
+def schema_ref(name: str) -> str:
+    """The ``schema`` of a document: its section of docs/outputs.md (``docs/outputs.md#gain_summary``)."""
+    return f"docs/outputs.md#{DOCUMENTS[name].name}"
+
+
+def stamp(name: str, doc: dict) -> dict:
+    """``doc`` with :data:`COMMON`'s keys: the writing version (unless it says its own) and its schema reference."""
+    from . import __version__
+
+    return {**doc, "feedmix_version": doc.get("feedmix_version") or __version__, "schema": schema_ref(name)}
+
+
 def _cell(text: str) -> str:
     """Table-cell text for Markdown (a bare <log> would be read as an HTML tag)."""
     return text.replace("|", "/").replace("<", "&lt;").replace(">", "&gt;")
@@ -466,7 +491,7 @@ def reference() -> str:
              "the tests check every summary the pipeline writes for undeclared keys. Dataset columns and "
              "their units are in each Parquet file's metadata (`feedmix.pipeline.catalog.CATALOG`).", ""]
     for doc in DOCUMENTS.values():
-        lines += [f"## `{doc.file}`", "", doc.about[0].upper() + doc.about[1:] + ".", "",
+        lines += [f'<a id="{doc.name}"></a>', "", f"## `{doc.file}`", "", doc.about[0].upper() + doc.about[1:] + ".", "",
                   "| key | type | unit | meaning | when |", "|---|---|---|---|---|"]
         for k in doc.keys:
             lines.append(f"| `{k.path}` | {k.type} | {k.unit} | {_cell(k.meaning)} | {_cell(k.when)} |")

@@ -41,6 +41,8 @@ def read_log(path) -> pd.DataFrame:
 def write_outputs(result: FusionResult, out_dir, provenance: dict | None = None):
     """Write ``fusion.parquet`` and ``fusion.json`` into ``out_dir`` (atomically); return their paths."""
     import pyarrow as pa
+
+    from ..outputs import stamp
     import pyarrow.parquet as pq
 
     out_dir = Path(out_dir)
@@ -58,7 +60,7 @@ def write_outputs(result: FusionResult, out_dir, provenance: dict | None = None)
                                                          for f in schema], schema=schema))
     js_path = out_dir / "fusion.json"
     with atomic_path(js_path, ".json") as tmp:
-        tmp.write_text(json.dumps({**result.summary, "provenance": prov}, indent=2, default=jsonable))
+        tmp.write_text(json.dumps(stamp("fusion", {**result.summary, "provenance": prov}), indent=2, default=jsonable))
     return pq_path, js_path
 
 

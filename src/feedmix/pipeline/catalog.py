@@ -134,7 +134,7 @@ class Dataset:
             for key, (df, extra) in data.items():
                 self.save_partition(root, key, df, {**prov, **extra})
         elif self.kind == "json":
-            _write_json(self.location(root), data)
+            _write_json(self.location(root), self._stamped(data, self.schema_depth))
         elif self.kind == "keyed_json":
             for key, doc in data.items():
                 self.save_key(root, key, doc)
@@ -152,9 +152,17 @@ class Dataset:
         return write_parquet(df, self.partition_dir(root, key) / PART, self._units(df), meta,
                              dictionary=self.dictionary)
 
+    def _stamped(self, doc, depth: int):
+        """A document (or, ``depth`` levels down, each) with its version and schema reference (outputs.stamp)."""
+        if not self.schema or not isinstance(doc, dict):
+            return doc
+        from ..outputs import stamp
+
+        return {k: self._stamped(v, depth - 1) for k, v in doc.items()} if depth else stamp(self.schema, doc)
+
     def save_key(self, root: Path, key: str, doc: dict) -> Path:
         path = self.keyed_path(root, key)
-        _write_json(path, doc)
+        _write_json(path, self._stamped(doc, self.schema_depth))
         return path
 
     # ------------------------------------------------------------------------------------ load
