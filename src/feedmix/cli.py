@@ -561,6 +561,46 @@ def report(out, quiet, verbose):
     click.echo(f"wrote {out / 'report.html'}, {out / 'report.md'} and {len(paths) - 2} figures in {out / 'figures'}")
 
 
+@main.command(short_help="Write a run's tables for a spreadsheet, units in the headers.")
+@click.argument("run", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(["csv", "xlsx"]), default="csv", show_default=True,
+              help='csv: one file per table; xlsx: one workbook, a sheet per table (pip install "feedmix[xlsx]").')
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Folder for the files [default: RUN-export beside the run folder].")
+def export(run, fmt, out):
+    """Write the tyre table and, for a fleet run, the fleet's machine and tyre tables of RUN with units in the
+    headers (life_hours [h]); values as the datasets hold them (SI, dates as dates)."""
+    from .export import export_tables
+
+    out = out or run.parent / f"{run.resolve().name}-export"
+    paths = export_tables(run, out, fmt)
+    click.echo(f"wrote {', '.join(str(p) for p in paths)}")
+
+
+@main.command(short_help="Two run folders side by side: definition and headline.")
+@click.argument("run_a", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("run_b", type=click.Path(file_okay=False, path_type=Path))
+@_JSON_OPT
+def diff(run_a, run_b, as_json):
+    """The keys of the two runs' definitions that differ, and their headline numbers side by side."""
+    from .export import diff_runs
+
+    d = diff_runs(run_a, run_b)
+    if as_json:
+        _print_json(d)
+        return
+
+    def cell(v):
+        return f"{v:+.2%}" if isinstance(v, float) and abs(v) < 10 else ("-" if v is None else str(v))
+
+    rows = [("definition", k, *map(str, v)) for k, v in d["definition"].items()] or [("definition", "(the same)", "", "")]
+    rows += [("headline", k, cell(a), cell(b)) for k, (a, b) in d["headline"].items()]
+    w = [max(len(r[i]) for r in rows + [("", "", "A", "B")]) for i in range(4)]
+    click.echo(f"A = {run_a}\nB = {run_b}")
+    for r in rows:
+        click.echo(f"{r[0]:<{w[0]}}  {r[1]:<{w[1]}}  {r[2]:>{w[2]}}  {r[3]:>{w[3]}}")
+
+
 @main.command(short_help="Show a documentation page (model, contact, fusion, ingest, fleet, outputs).")
 @click.argument("page", required=False, metavar="[PAGE]")
 def docs(page):

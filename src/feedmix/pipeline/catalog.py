@@ -255,6 +255,7 @@ def _entries():
     from ..sensors import UNITS as LOG_UNITS
     from ..breakaway import MARGIN_UNITS
     from ..simulate import COLUMNS as SIM_COLUMNS
+    from ..study import ROW_UNIT
 
     from ..fleet.units import UNITS as FLEET_UNITS
 
@@ -267,7 +268,7 @@ def _entries():
         Dataset("slip", "datasets/slip", "table", "simulate",
                 "slip energy and wear work per design, phase and wheel per day [J]"),
         Dataset("reproduction", "datasets/reproduction", "table", "simulate", "the paper reproduction table",
-                units={"paper": "", "feedmix": "", "deviation": "1"}),
+                units={"paper": ROW_UNIT, "feedmix": ROW_UNIT, "deviation": "1"}),
         Dataset("simulate_summary", "simulate_summary.json", "json", "simulate",
                 "day slip energy per design, the reproduction's deviations, the example series' settings",
                 schema="simulate_summary"),

@@ -573,12 +573,12 @@ _PAIR = ("study.baseline", "study.improved", "study.model", "study.contact", "st
 #: What the report reads: every dataset and summary of the earlier stages.
 REPORT_READS = ("timeseries", "windows", "slip", "reproduction", "simulate_summary", "wear", "tyres", "wear_summary",
                 "gain", "sensitivity", "gain_summary", "ingest_reports", "fusion", "fusion_summaries",
-                "fleet_machines", "fleet_tyres", "fleet_posterior", "fleet_gain_map", "fleet_summary",
+                "fleet_machines", "fleet_tyres", "fleet_posterior", "fleet_prior", "fleet_gain_map", "fleet_summary",
                 "contact_laws", "breakaway", "gain_map", "breakaway_lines", "contact_summary")
 
 #: Report inputs that exist only when their stage ran (field logs, a fleet).
 OPTIONAL_READS = ("ingest_reports", "fusion", "fusion_summaries", "fleet_machines", "fleet_tyres", "fleet_posterior",
-                  "fleet_gain_map", "fleet_summary")
+                  "fleet_prior", "fleet_gain_map", "fleet_summary")
 
 STAGES: tuple[Stage, ...] = (
     Stage("simulate", "both designs over the duty cycle",

@@ -29,7 +29,7 @@ from . import figures as fg
 from . import fleet as fleet_report
 from . import html as html_render
 from . import markdown as md_render
-from .document import Bullets, Document, Figure, Headline, Para, Pre, Section, Table
+from .document import Answer, Bullets, Document, Figure, Headline, Para, Pre, Section, Table
 
 
 class ReportInputError(FeedmixError, FileNotFoundError):
@@ -76,6 +76,7 @@ class Run:
     fleet_machines: pd.DataFrame | None = None
     fleet_tyres: pd.DataFrame | None = None
     fleet_posterior: pd.DataFrame | None = None
+    fleet_prior: pd.DataFrame | None = None
     fleet_gain_map: pd.DataFrame | None = None
     #: The pipeline's stage names in order (the provenance table's order; given by the runner).
     stage_order: tuple = ()
@@ -100,7 +101,8 @@ class Run:
                    lock=run_files.get("lock"), config_text=run_files.get("config_text"),
                    run_info=run_files.get("run_info"), fleet_summary=inputs.get("fleet_summary"),
                    fleet_machines=inputs.get("fleet_machines"), fleet_tyres=inputs.get("fleet_tyres"),
-                   fleet_posterior=inputs.get("fleet_posterior"), fleet_gain_map=inputs.get("fleet_gain_map"),
+                   fleet_posterior=inputs.get("fleet_posterior"), fleet_prior=inputs.get("fleet_prior"),
+                   fleet_gain_map=inputs.get("fleet_gain_map"),
                    contact={n: inputs.get(n) for n in contact_reads},
                    stage_order=tuple(run_files.get("stage_order") or ()))
 
@@ -172,6 +174,76 @@ def design_roles(run: Run) -> dict:
     return {c.get("baseline", "baseline"): "baseline", c.get("improved", "two-way"): "improved"}
 
 
+#: What the verdict's word says, after "The paper's claim (G >= x): <word>" (feedmix.verdict).
+_VERDICT_SAYS = {
+    "above": "the whole 5-95 % interval lies at or above it",
+    "below": "the whole 5-95 % interval lies below it",
+    "undecided": "the interval runs from under half the claim to over twice it: this evidence cannot tell",
+    "overlaps": "the interval holds it: the claim is possible, and P says how likely",
+}
+
+
+def regime_text(gain_summary: dict) -> str:
+    """The friction regime the answer rests on, for the answer's "rests on" text ('' when the run does not say).
+
+    The gain summary's ``regime`` (the contact stage's friction regimes: the probability that the
+    standing tyres slide and G in each regime), when the run wrote one.
+    """
+    reg = gain_summary.get("regime")
+    if not isinstance(reg, dict):
+        return ""
+    parts = []
+    p = reg.get("p_slide", reg.get("p_standing_slide"))
+    if isinstance(p, (int, float)):
+        parts.append(f"P(standing tyres slide) = {pct(p, False, 0)}")
+    for name, r in (reg.get("gain") or reg.get("by_regime") or {}).items():
+        value = r.get("median") if isinstance(r, dict) else r
+        if isinstance(value, (int, float)):
+            parts.append(f"G {pct(value)} where they {name}")
+    return ("friction regime: " + ", ".join(parts)) if parts else ""
+
+
+def best_evidence(run: Run) -> tuple[str, object, str]:
+    """The best rung of evidence the run has: (label, gain samples [-], what it rests on).
+
+    Tread readings over measured duty cycles over the model alone (:func:`feedmix.report.fleet.ladder`).
+    """
+    g = run.gain_summary
+    fs = run.fleet_summary
+    if fs and "tread" in fs["rungs"] and run.fleet_posterior is not None and len(run.fleet_posterior):
+        fit = fs.get("fit") or {}
+        return ("measured duty cycles and tread readings", run.fleet_posterior["gain"],
+                f"{fs['machines']} machines' fused logs and {fit.get('readings', 0)} tread readings of "
+                f"{fit.get('tyres', 0)} tyres (the fleet's fit of the wear law)"
+                + ("" if fit.get("separated") else "; the readings do NOT separate k_a from the background wear, "
+                   "so the interval is mostly the study bands'"))
+    if fs and run.fleet_prior is not None and len(run.fleet_prior):
+        return ("measured duty cycles", run.fleet_prior["gain"],
+                f"{fs['machines']} machines' fused logs; the wear law from the study bands (no tread readings)")
+    return ("model only", run.gain["gain"],
+            f"the model alone: no field measurement; every uncertain parameter over its study band, n = {g['n']}")
+
+
+def answer_block(run: Run) -> Answer:
+    """The one answer at the top of the report (the best evidence's G, its verdict on the claim, its basis)."""
+    from ..verdict import claim_verdict
+
+    claim = tuple(run.wear_summary["comparison"]["claim"])
+    label, samples, basis = best_evidence(run)
+    v = claim_verdict(samples, claim)
+    regime = regime_text(run.gain_summary)
+    synthetic = (" **Synthetic fleet twin, not measured data.**"
+                 if run.fleet_summary and run.fleet_summary.get("example") and label != "model only" else "")
+    return Answer(
+        label=f"Durability gain G of the two-way design, on the best evidence this run has ({label})",
+        value=f"G = {pct(v.median)}", interval=f"(5-95 % interval {pct(v.p05)} to {pct(v.p95)})",
+        verdict=f"The paper's claim, G ≥ {pct(claim[0], False, 0)}: **{v.word}**, P(G ≥ {pct(claim[0], False, 0)}) = "
+                f"{pct(v.p_at_least, False, 0)}; {_VERDICT_SAYS[v.word]}.",
+        word=v.word,
+        basis=f"Rests on: {basis}" + (f"; {regime}" if regime else "") + "." + synthetic
+              + " The other rungs of evidence are in the table below.")
+
+
 def headline_section(run: Run, fig: _Figures) -> Section:
     ws = run.wear_summary
     c = ws["comparison"]
@@ -191,8 +263,8 @@ def headline_section(run: Run, fig: _Figures) -> Section:
          + (f" ({g['n_failed']} without a result)" if g["n_failed"] else "")),
         ("The paper's claim", f"{pct(claim[0])} to {pct(claim[1])}",
          f"Abstract and Conclusions 3: the two-way auger makes the tyres last {band} longer"),
-        ("Claim inside the 5-95 % interval?", "yes" if inside else "no",
-         f"{pct(g['fraction_in_claim'], False, 0)} of the samples fall inside the paper's band"),
+        ("Claim inside the model-only 5-95 % interval?", "yes" if inside else "no",
+         f"{pct(g['fraction_in_claim'], False, 0)} of the model's Monte Carlo samples fall inside the paper's band"),
         ("Gain at the default parameters", pct(c["gain"]),
          f"mixer share of baseline wear s = {pct(c['share'], False)}, slip-work ratio r = {c['ratio']:.3f}"),
         ("Abradability k_a that gives the claim",
@@ -212,14 +284,18 @@ def headline_section(run: Run, fig: _Figures) -> Section:
                         + " mm³/J." if len(cal.get("k_a_by_law") or {}) > 1 else "")
                      + "".join(f" Warning: {w}." for w in cal.get("warnings") or []) + example))
     else:
-        rows.append(("Gain with the calibrated k_a", "not calibrated",
-                     "the fleet's tread readings calibrate the wear law in the ladder above; no single-design "
-                     "tread CSV" if run.fleet_summary else "the run's definition names no tread-depth CSV"))
+        fleet_fit = bool(run.fleet_summary and "tread" in run.fleet_summary["rungs"])
+        rows.append(("Gain with a k_a calibrated on one design's tread CSV",
+                     "see the tread-readings rung" if fleet_fit else "not calibrated",
+                     "the fleet's tread readings calibrate the wear law (the rung '+ tread readings' above); "
+                     "no single-design tread CSV is named" if fleet_fit
+                     else "the run's definition names no tread-depth CSV"))
     if run.fleet_summary:  # the evidence ladder first (its first rung is the Monte Carlo's row)
         rows = fleet_report.ladder_rows(g, run.fleet_summary) + rows[1:]
     top = g["largest_swing"]
     s_needed = c["share_for_claim"]
     blocks = [
+        answer_block(run),
         Headline(rows),
         Para(f"**Reading.** The two-way auger's net unbalance radius is {c['radius_ratio']:.2f} of the baseline's, "
              f"so the slip work per day falls to r = {c['ratio']:.2f} of the baseline's. How much longer the tyres "
@@ -247,11 +323,12 @@ def headline_section(run: Run, fig: _Figures) -> Section:
             blocks.append(Para("**The fleet fit warns:** " + " ".join(f"{w}." if not w.endswith(".") else w
                                                                        for w in said), "warning"))
     if inside:
-        blocks.append(Para("The paper's band lies inside the 5-95 % interval: the claim is consistent with the model, "
-                           "but so are gains several times smaller or larger. The model does not confirm the "
-                           f"{band} figure; it shows what it rests on.", "note"))
+        blocks.append(Para("The paper's band lies inside the model-only 5-95 % interval: the claim is consistent with "
+                           "the model, but so are gains several times smaller or larger. The model does not confirm "
+                           f"the {band} figure; it shows what it rests on.", "note"))
     else:
-        blocks.append(Para("The paper's band does not lie inside the 5-95 % interval of the Monte Carlo.", "warning"))
+        blocks.append(Para("The paper's band does not lie inside the 5-95 % interval of the model-only Monte Carlo.",
+                           "note"))
     failed = int(g["n_failed"])
     if failed:
         reasons = "; ".join(f"{n} × {r}" for r, n in sorted(g["failures"].items(), key=lambda x: -x[1])[:3])

@@ -31,6 +31,21 @@ class Headline:
 
 
 @dataclass
+class Answer:
+    """The one answer at the top: the value on the best evidence, its interval, the verdict, what it rests on.
+
+    ``word`` is the verdict's word (:data:`feedmix.verdict.WORDS`), for styling.
+    """
+
+    label: str
+    value: str
+    interval: str
+    verdict: str
+    word: str
+    basis: str
+
+
+@dataclass
 class Table:
     """A table of strings; ``numeric`` marks right-aligned columns."""
 

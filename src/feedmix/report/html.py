@@ -16,7 +16,7 @@ import base64
 import html
 import re
 
-from .document import Bullets, Document, Figure, Headline, Para, Pre, Table
+from .document import Answer, Bullets, Document, Figure, Headline, Para, Pre, Table
 
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
@@ -47,6 +47,17 @@ table.headline { border: 2px solid var(--accent); }
 table.headline th { width: 34%; background: #eef1f6; border-bottom: 1px solid var(--rule); }
 table.headline td.value { font-weight: 700; font-size: 1.05rem; white-space: nowrap; }
 table.headline td.comment { color: var(--muted); font-size: 0.9rem; }
+div.answer { border: 3px solid var(--accent); padding: 0.6rem 1rem; margin: 0.6rem 0 1rem; background: #f4f6fa; }
+div.answer p { margin: 0.25rem 0; }
+div.answer .label { font-weight: 600; }
+div.answer .value { font-size: 1.9rem; font-weight: 700; color: var(--accent); line-height: 1.15; }
+div.answer .interval { font-size: 1rem; font-weight: 400; color: var(--ink); }
+div.answer .verdict { font-size: 1.1rem; }
+div.answer .verdict strong { padding: 0 0.3rem; border-radius: 3px; }
+div.answer.above .verdict strong { background: #d9efd9; }
+div.answer.below .verdict strong, div.answer.undecided .verdict strong { background: #fde2c8; }
+div.answer.overlaps .verdict strong { background: #eef1f6; }
+div.answer .basis { color: #333; font-size: 0.92rem; }
 p.note { border-left: 4px solid var(--rule); padding: 0.3rem 0.8rem; color: #333; background: #f7f7f7; }
 p.warning { border-left: 4px solid var(--warm); padding: 0.3rem 0.8rem; background: #fff4e8; }
 figure { margin: 1rem 0 1.6rem; break-inside: avoid; page-break-inside: avoid; }
@@ -131,6 +142,10 @@ def _block(b, slug) -> str:
         return f"<p{cls}>{inline(b.text)}</p>"
     if isinstance(b, Bullets):
         return "<ul>" + "".join(f"<li>{inline(i)}</li>" for i in b.items) + "</ul>"
+    if isinstance(b, Answer):
+        return (f'<div class="answer {attr(b.word)}"><p class="label">{inline(b.label)}</p>'
+                f'<p class="value">{inline(b.value)} <span class="interval">{inline(b.interval)}</span></p>'
+                f'<p class="verdict">{inline(b.verdict)}</p><p class="basis">{inline(b.basis)}</p></div>')
     if isinstance(b, Headline):
         rows = "".join(f'<tr><th scope="row">{inline(k)}</th><td class="value">{inline(v)}</td>'
                        f'<td class="comment">{inline(c)}</td></tr>' for k, v, c in b.rows)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from urllib.parse import quote
 
-from .document import Bullets, Document, Figure, Headline, Para, Pre, Table
+from .document import Answer, Bullets, Document, Figure, Headline, Para, Pre, Table
 
 _STRONG = re.compile(r"\*\*(.+?)\*\*")
 #: Line breaks of every kind (CommonMark ends a line at \n and \r; editors also at the Unicode separators).
@@ -70,6 +70,9 @@ def _block(b) -> list[str]:
         return [("> " if b.kind != "text" else "") + text(b.text, line_start=True), ""]
     if isinstance(b, Bullets):
         return [f"- {text(i, line_start=True)}" for i in b.items] + [""]
+    if isinstance(b, Answer):
+        return [f"> {text(b.label, line_start=True)}", ">", f"> **{text(b.value)}** {text(b.interval)}", ">",
+                f"> {text(b.verdict, line_start=True)}", ">", f"> {text(b.basis, line_start=True)}", ""]
     if isinstance(b, Headline):
         return _table(["", "value", "comment"], [[f"**{k}**", v, c] for k, v, c in b.rows])
     if isinstance(b, Table):
