@@ -211,6 +211,10 @@ def tread_depth(tyres: pd.DataFrame, roles: dict, tread_depth_m: float, replacem
     return fig
 
 
+#: The gain histogram's axis reaches this many times the claim's high end (then one bar for the tail).
+REGION = 2.5
+
+
 def gain_distribution(samples: pd.DataFrame, summary: dict, gain_default: float,
                       gain_calibrated: float | None, band: tuple) -> "Figure":
     """Monte Carlo histogram of the durability gain G with the paper's band, and G against the mixer share s.
@@ -230,10 +234,13 @@ def gain_distribution(samples: pd.DataFrame, summary: dict, gain_default: float,
     g = samples["gain"].to_numpy() * 100
     with style.context():
         fig, (ax, bx) = style.figure(1, 2, height=3.8, width=style.WIDTH)
-        # the bins reach the 99th percentile (a long tail would squeeze the bulk into a few bars), the band
-        # and every line drawn; the samples beyond get one separate, labelled bar
-        marks = [gain_default, gain_calibrated if gain_calibrated is not None else np.nan]
-        hi = max([np.percentile(g, 99) if len(g) > 20 else g.max(), band[1] * 100 * 1.5]
+        # the bins cover the region that matters: the claim's band up to REGION times its high end, the
+        # median, and the points drawn (a long tail would squeeze the bulk and the band into a few bars);
+        # they stop at the 99th percentile when the samples end sooner; the samples beyond get one separate,
+        # labelled bar (a broken axis) and the percentiles beyond it are named in the legend
+        marks = [gain_default, gain_calibrated if gain_calibrated is not None else np.nan, summary["median"]]
+        top = np.percentile(g, 99) if len(g) > 20 else g.max()
+        hi = max([min(top, band[1] * 100 * REGION), band[1] * 100 * 1.5]
                  + [m * 100 * 1.05 for m in marks if np.isfinite(m)])
         bins = np.linspace(min(0.0, g.min()), hi, 30)
         over = g > bins[-1]
@@ -249,7 +256,7 @@ def gain_distribution(samples: pd.DataFrame, summary: dict, gain_default: float,
                    hatch="////", linewidth=0.5,
                    label=f"{int(over.sum())} samples > {bins[-1]:.0f} % (largest {g.max():.0f} %)")
             ax.annotate(f"{int(over.sum())}\n> {bins[-1]:.0f} %", (left + width / 2, int(over.sum())),
-                        xytext=(0, 2), textcoords="offset points", ha="center", va="bottom", fontsize=7)
+                        xytext=(0, 2), textcoords="offset points", ha="center", va="bottom", fontsize=8)
             right = left + 1.4 * width
         # ticks only under the bins: the axis does not run on under the overflow bar
         ax.set_xticks([t for t in MaxNLocator(6).tick_values(bins[0], bins[-1]) if bins[0] <= t <= bins[-1]])
@@ -257,9 +264,13 @@ def gain_distribution(samples: pd.DataFrame, summary: dict, gain_default: float,
         ax.set_ylim(0, max(counts.max(), int(over.sum()), 1) * 1.9)
         ax.axvline(summary["median"] * 100, color="black", linestyle="-", linewidth=1.4,
                    label=f"median {summary['median']:+.1%}")
+        beyond = [f"{q[1:].lstrip('0')} % at {summary[q]:+.0%}" for q in ("p05", "p95") if summary[q] * 100 > bins[-1]]
         for q in ("p05", "p95"):
-            ax.axvline(summary[q] * 100, color="black", linestyle="--", linewidth=1.0,
-                       label="5 % and 95 %" if q == "p05" else None)
+            if summary[q] * 100 <= bins[-1]:
+                ax.axvline(summary[q] * 100, color="black", linestyle="--", linewidth=1.0,
+                           label="5 % and 95 %" if not beyond else f"{q[1:].lstrip('0')} %")
+        if beyond:  # off the axis: said, not drawn
+            ax.plot([], [], linestyle="none", label=", ".join(beyond) + " (beyond the axis)")
         ax.axvline(gain_default * 100, color=style.LIGHT, linestyle="-.", linewidth=1.6,
                    label=f"defaults {gain_default:+.1%}")
         if gain_calibrated is not None and np.isfinite(gain_calibrated):
@@ -269,7 +280,7 @@ def gain_distribution(samples: pd.DataFrame, summary: dict, gain_default: float,
         ax.set_xlabel("durability gain G [%]")
         ax.set_ylabel("samples")
         # one column in the free upper right: two columns above the axes overlapped their long labels
-        ax.legend(loc="upper right", ncols=1, fontsize=7, frameon=True, framealpha=0.95, edgecolor="none")
+        ax.legend(loc="upper right", ncols=1, fontsize=8, frameon=True, framealpha=0.95, edgecolor="none")
         # G against s: the closed form G = 1/(1 - s(1 - r)) - 1 at the median r
         r = float(np.median(samples["ratio"])) if "ratio" in samples else np.nan
         s = samples["share"].to_numpy() * 100 if "share" in samples else None
@@ -285,7 +296,7 @@ def gain_distribution(samples: pd.DataFrame, summary: dict, gain_default: float,
             bx.set_ylim(min(0.0, g.min() * 1.05), max(g.max() * 1.05, band[1] * 100 * 1.5))  # every sample
             bx.set_xlabel("mixer share of baseline wear s [%]")
             bx.set_ylabel("durability gain G [%]")
-            bx.legend(loc="lower left", bbox_to_anchor=(0, 1.02, 1, 0.3), mode="expand", ncols=2, fontsize=7)
+            bx.legend(loc="lower left", bbox_to_anchor=(0, 1.02, 1, 0.3), mode="expand", ncols=2, fontsize=8)
         style.title(fig, "Durability gain of the two-way auger: Monte Carlo over the uncertain parameters")
     return fig
 

@@ -78,6 +78,9 @@ footer { color: var(--muted); font-size: 0.85rem; margin-top: 3rem; border-top: 
   table.headline tr { border-bottom: 1px solid var(--rule); padding: 0.2rem 0; }
   table.headline th, table.headline td { border-bottom: none; background: none; padding: 0.1rem 0.5rem; }
   table.headline td.value { white-space: normal; }
+  /* a figure keeps a width at which its 8-9 pt text reads (about 9 px); the phone pans across it */
+  div.figscroll { overflow-x: auto; }
+  div.figscroll img { max-width: none; width: 36rem; }
 }
 @media print {
   body { font-size: 10.5pt; }
@@ -154,8 +157,8 @@ def _block(b, slug) -> str:
         return _table(b)
     if isinstance(b, Figure):
         data = base64.b64encode(b.png).decode("ascii")
-        return (f'<figure id="{slug("fig-" + b.name)}"><img src="data:image/png;base64,{data}" '
-                f'alt="{attr(b.alt)}"><figcaption><strong>Figure {int(b.number)}.</strong> '
+        return (f'<figure id="{slug("fig-" + b.name)}"><div class="figscroll"><img src="data:image/png;base64,{data}" '
+                f'alt="{attr(b.alt)}"></div><figcaption><strong>Figure {int(b.number)}.</strong> '
                 f"{inline(b.caption)}</figcaption></figure>")
     if isinstance(b, Pre):
         cap = f"<p><strong>{inline(b.caption)}</strong></p>" if b.caption else ""
