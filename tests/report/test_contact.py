@@ -26,7 +26,9 @@ def test_the_report_reads_what_the_section_formats():
 
 def test_section_shows_each_law_and_margin_as_stored(run_folder):
     run = read_run(run_folder)
-    sec = contact_section(run, _Figures())
+    figs = _Figures()
+    sec = contact_section(run, figs)
+    figs.render()  # the PNGs are rendered once the report is assembled
     laws = pd.read_parquet(run_folder / "datasets" / "contact_laws")
     margins = pd.read_parquet(run_folder / "datasets" / "breakaway")
     summary = json.loads((run_folder / "contact_summary.json").read_text())
@@ -59,7 +61,9 @@ def test_section_formats_what_it_is_given(run_folder):
     laws.loc[0, "gain"] = 0.5
     laws.loc[0, "warnings"] = "phase 'x' integrated from rest"
     run.contact = {**run.contact, "contact_laws": laws}
-    sec = contact_section(run, _Figures())
+    figs = _Figures()
+    sec = contact_section(run, figs)
+    figs.render()  # the PNGs are rendered once the report is assembled
     side = _tables(sec)["The same day and wear law under each contact law"]
     assert side.rows[0][5] == "+50.0 %"
     warnings = [b.text for b in sec.blocks if isinstance(b, Para) and b.kind == "warning"]
@@ -69,7 +73,9 @@ def test_section_formats_what_it_is_given(run_folder):
 def test_section_says_when_the_outputs_are_missing(run_folder):
     run = read_run(run_folder)
     run.contact = {}
-    sec = contact_section(run, _Figures())
+    figs = _Figures()
+    sec = contact_section(run, figs)
+    figs.render()  # the PNGs are rendered once the report is assembled
     assert [b.kind for b in sec.blocks] == ["warning"]
 
 

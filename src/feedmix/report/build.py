@@ -147,19 +147,29 @@ def _png(fig) -> bytes:
 
 
 class _Figures:
-    """Numbers the figures in order and renders each to PNG bytes once."""
+    """Numbers the figures in order; :meth:`render` turns them into PNG bytes once the report is assembled.
 
-    def __init__(self, progress=None, total=0):
-        self.count = 0
+    Rendering last gives the progress its true total from the start (a total guessed before the
+    sections are built grew while they were: 10/10, then 11/11).
+    """
+
+    def __init__(self, progress=None):
         self.progress = progress
-        self.total = total
+        self.pending: list[tuple[Figure, object]] = []
 
     def __call__(self, name, fig, caption, alt) -> Figure:
-        self.count += 1
-        f = Figure(name=name, png=_png(fig), caption=caption, alt=alt, number=self.count)
-        if self.progress:
-            self.progress(self.count, max(self.total, self.count))
+        f = Figure(name=name, png=b"", caption=caption, alt=alt, number=len(self.pending) + 1)
+        self.pending.append((f, fig))
         return f
+
+    def render(self) -> None:
+        """PNG bytes of every figure, in order, with the progress (done, total)."""
+        total = len(self.pending)
+        for done, (f, fig) in enumerate(self.pending, 1):
+            f.png = _png(fig)
+            if self.progress:
+                self.progress(done, total)
+        self.pending = []
 
 
 # ---------------------------------------------------------------------------------------------- sections
@@ -731,8 +741,7 @@ def provenance_section(run: Run) -> Section:
 
 def assemble(run: Run, progress=None) -> Document:
     """The report of a run as a :class:`Document` (figures rendered to PNG)."""
-    n_fig = 6 + sum(4 for _ in run.logs)
-    fig = _Figures(progress, n_fig)
+    fig = _Figures(progress)
     c = run.wear_summary["comparison"]
     doc = Document(
         title="Tyre wear of the mobile feed mixer: single-thread against two-way auger",
@@ -752,6 +761,7 @@ def assemble(run: Run, progress=None) -> Document:
                                                        run.fleet_posterior, run.fleet_gain_map, run.gain_summary,
                                                        fig))
     doc.sections.append(provenance_section(run))
+    fig.render()
     return doc
 
 
