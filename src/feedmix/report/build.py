@@ -184,6 +184,22 @@ def design_roles(run: Run) -> dict:
     return {c.get("baseline", "baseline"): "baseline", c.get("improved", "two-way"): "improved"}
 
 
+def param_words(key: str) -> str:
+    """A parameter's key in words for prose: ``mixer.omega`` -> ``the auger speed ω (mixer.omega)``-like text.
+
+    The parameter's own description (:meth:`feedmix.params.ParamSet.spec`) with the key in brackets; the key
+    alone where it names no parameter (a phase duration).
+    """
+    from ..params import MixerParams
+    from ..wear import WearParams
+
+    table, _, name = str(key).partition(".")
+    cls = {"mixer": MixerParams, "wear": WearParams}.get(table)
+    if cls is None or name not in cls.names() or not cls.spec(name).get("description"):
+        return str(key)
+    return f"{cls.spec(name)['description'].split(';')[0]} ({key})"
+
+
 #: What the verdict's word says, after "The paper's claim (G >= x): <word>" (feedmix.verdict).
 _VERDICT_SAYS = {
     "above": "the whole 5-95 % interval lies at or above it",
@@ -314,7 +330,7 @@ def headline_section(run: Run, fig: _Figures) -> Section:
              f"{pct(s_needed[1], False, 0)}; the defaults give s = {pct(c['share'], False)}. The share is set by "
              f"the abradability k_a against the background wear (rolling, turning, road crown), neither of which "
              f"the paper measures; the Monte Carlo samples both over their plausible bands, and the tornado chart "
-             f"shows which parameter moves G most: {top['parameter']} ({pct(top['gain_low'])} to "
+             f"shows which parameter moves G most: {param_words(top['parameter'])} ({pct(top['gain_low'])} to "
              f"{pct(top['gain_high'])} over its band)."),
     ]
     if run.fleet_summary:
@@ -592,13 +608,50 @@ def _comparison(summary: dict | None) -> dict | None:
     return (summary or {}).get("model_comparison")
 
 
+#: What NIS is, said where the report first uses it.
+NIS_EXPLAINED = ("NIS (normalised innovation squared) is each measurement's surprise for the filter: the squared "
+                 "difference between what it measured and what the filter predicted, divided by the variance the "
+                 "filter expected. Where the filter's noise model fits the data it averages 1 per channel and 95 % "
+                 "of its values lie inside their chi-square band")
+
+#: Whiteness: with 95 % bounds about 95 % of the innovations' autocorrelation lags lie inside; of 20 lags,
+#: 17 or more inside has a probability of 98 % for white innovations, so fewer than 85 % inside is a failed check.
+WHITE_MIN_INSIDE = 0.85
+
+
+def failed_checks(diag: dict) -> list[str]:
+    """The fusion's consistency checks that its diagnostics fail, one sentence each (empty when all pass).
+
+    Read from the same ``diagnostics`` the summary table shows: the mean NIS per channel outside its
+    band, and innovations that are not white (too few autocorrelation lags inside their 95 % bound).
+    """
+    out = []
+    band = diag.get("nis_mean_band")
+    if diag.get("nis_mean_in_band") is False and band:
+        out.append(f"the mean NIS per channel, {num(diag.get('nis_mean_per_dof'))}, lies outside its 95 % band "
+                   f"{num(band[0])} to {num(band[1])}: the filter's assumed noise does not match this log's, so its "
+                   "±σ are not exact")
+    for ch, w in (diag.get("whiteness") or {}).items():
+        inside = w.get("fraction_inside")
+        if isinstance(inside, (int, float)) and inside < WHITE_MIN_INSIDE:
+            out.append(f"the innovations of channel {ch} are not white: {inside:.0%} of their autocorrelation lags "
+                       f"lie inside the ±{num(w.get('bound_95'), 2)} bound (about 95 % if white; largest "
+                       f"{num(w.get('max_abs'), 2)}): the model leaves a pattern in the data unexplained")
+    return out
+
+
 def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
     if not run.logs:
-        return [Section("field", "Field logs", [Para("This run has no field logs (the config's [sensors] logs is "
-                                                     "empty), so there is no measured data to set against the model.")])]
+        fs = run.fleet_summary
+        text = ("This run fuses no single field log (the definition's sensors.logs is empty); "
+                f"the fleet's {fs['machines']} machines' logs are fused in the fleet stage: see 'Field evidence: "
+                "the fleet'." if fs else
+                "This run has no field logs (the definition's sensors.logs is empty), so there is no measured data "
+                "to set against the model.")
+        return [Section("field", "Field logs", [Para(text)])]
     out = [Section("field", "Field logs", [Para(f"{len(run.logs)} field log(s) were ingested and fused with the model "
                                                 "(Kalman filter and smoother); the estimates below carry their "
-                                                "uncertainty.")])]
+                                                f"uncertainty. {NIS_EXPLAINED}.")])]
     for lg in run.logs:
         sec = Section(f"log-{lg.stem}", f"Log {lg.stem}", [], level=3)
         s = lg.summary or {}
@@ -636,7 +689,13 @@ def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
             if fits is not None:
                 rows.append(["variants the declared unbalance fits",
                              ", ".join(f"{v['model']}/{v['contact']}" for v in fits) or "none"])
+            failed = failed_checks(diag)
+            if failed:
+                rows.append(["consistency checks", "FAILED: " + "; ".join(failed)])
             sec.blocks.append(Table(["fusion", ""], rows, "Fusion summary", small=True))
+            if failed:  # beside the numbers they qualify, even where the fusion's own warnings are silent
+                sec.blocks.append(Para("**The fusion's consistency checks fail:** " + "; ".join(failed) + ".",
+                                       "warning"))
         cmp_ = _comparison(lg.summary)
         if cmp_ is None and s:
             sec.blocks.append(Para("The fusion summary holds no model-vs-measurement data (its 'model_comparison' "

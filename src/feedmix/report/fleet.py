@@ -74,7 +74,9 @@ def fleet_section(fs: dict, machines, tyres, posterior, gmap, gain_summary: dict
     if fit:
         rows = [["readings, tyres", f"{fit['readings']}, {fit['tyres']}", "tread readings in the fit"],
                 ["k_a and background separated?", "yes" if fit["separated"] else "NO",
-                 f"correlation of the two exposures {fit['exposure_corr']:.3f} (not separated at 0.98 or above)"],
+                 f"correlation, over the readings, of the slip energy each tyre had seen and its background wear "
+                 f"(km or hours run): {fit['exposure_corr']:.3f}; at 0.98 or above the readings cannot tell the two "
+                 "causes apart"],
                 ["reading error (fitted)", f"{fit['residual_std_m'] * 1e3:.2f} mm", "standard deviation of the residuals"]]
         if fit["separated"]:
             k, L = fit["k_a"], fit["L_bg"]
@@ -94,7 +96,8 @@ def fleet_section(fs: dict, machines, tyres, posterior, gmap, gain_summary: dict
     blocks.append(fig("fleet_gain_map", ff.fleet_gain_map(gmap, posterior, fs),
                       f"The fleet's gain G over the abradability k_a and the background life L_bg [{unit}] (contours, "
                       f"variant {fs['gain_map_variant']}, parameter factor c = 1), the paper's 16-20 % shaded, the "
-                      "posterior samples as dots (k_a c)" + ("" if not fit or fit["separated"] else
+                      "posterior samples as dots (each at k_a × c, its abradability times its parameter factor c, since the map is "
+                      "drawn at c = 1)" + ("" if not fit or fit["separated"] else
                                                              ", and the line the readings measure (dashed)") + ".",
                       "Map of the fleet gain over k_a and L_bg"))
     mrows = [[str(r["machine"]), str(r["design"]), f"{r['mean_omega']:.2f}", f"{r['mean_mixture_mass']:,.0f}",
