@@ -248,3 +248,10 @@ def test_config_name_prefers_the_local_pipelines_file(tmp_path, monkeypatch):
     res = CliRunner().invoke(main, ["paper", "--config", "coupled", "--duration", "0.5"])
     assert res.exit_code == 0, res.output
     assert "definition coupled -> pipelines/coupled.toml" in res.stderr
+
+
+def test_pipeline_help_lists_every_stage_in_order():
+    from feedmix.pipeline.stages import STAGE_NAMES
+
+    res = run("pipeline", "--help")
+    assert " -> ".join(STAGE_NAMES) in " ".join(res.output.split())

@@ -402,7 +402,12 @@ class _StageChoice(click.Choice):
 
 @main.group(short_help="The staged main job: run, status, list.")
 def pipeline():
-    """The staged main job: simulate -> wear -> gain -> ingest -> fuse -> report."""
+    """The staged main job: simulate -> wear -> gain -> contact -> ingest -> fuse -> fleet_fuse -> fleet -> report.
+
+    \b
+    ingest, fuse:        when field logs are given ([sensors] logs or --sensors)
+    fleet_fuse, fleet:   with a [fleet] table (machines, tread readings, logs, usage)
+    """
 
 
 def _pipeline_options(command):

@@ -21,6 +21,26 @@ def _interval(r: dict) -> str:
     return f"{_pct(r['p05'])} to {_pct(r['p95'])}"
 
 
+def _date(value) -> str:
+    """A date cell: ISO date, or "beyond a century" where the dataset holds none (a tyre that hardly wears)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)) or str(value) in ("", "NaT", "None"):
+        return "beyond a century"
+    return str(value)[:10]
+
+
+#: Words of a fusion warning that says a machine's estimates are not to be trusted.
+UNRELIABLE = "not reliable"
+
+
+def unreliable_machines(fs: dict) -> set[str]:
+    """Machines whose fusion warnings say their estimates are not reliable (``fusion_warnings`` name the machine)."""
+    out = set()
+    for w in fs.get("fusion_warnings") or []:
+        if UNRELIABLE in str(w):
+            out.add(str(w).split(":", 1)[0].split("/", 1)[0].strip())
+    return out
+
+
 def ladder(gain_summary: dict, fleet_summary: dict | None) -> list[tuple[str, dict, str]]:
     """The evidence ladder: (rung, {median, p05, p95}, what it rests on), the least evidence first."""
     out = [("model and assumptions only", gain_summary,
@@ -100,25 +120,33 @@ def fleet_section(fs: dict, machines, tyres, posterior, gmap, gain_summary: dict
                       "drawn at c = 1)" + ("" if not fit or fit["separated"] else
                                                              ", and the line the readings measure (dashed)") + ".",
                       "Map of the fleet gain over k_a and L_bg"))
-    mrows = [[str(r["machine"]), str(r["design"]), f"{r['mean_omega']:.2f}", f"{r['mean_mixture_mass']:,.0f}",
-              f"{r['slip_per_auger_hour'] / 1e6:.2f}", f"{r['auger_share']:.2f}", f"{r['km_per_hour']:.1f}",
-              f"{r['hours_per_day']:.1f}", f"{r['life_hours']:,.0f}", _pct(r["gain"]),
-              f"{_pct(r['gain_p05'])} to {_pct(r['gain_p95'])}"] for _, r in machines.iterrows()]
-    blocks.append(Table(["machine", "design", "ω [rad/s]", "mixture [kg]", "slip [MJ/auger h]", "auger share",
-                         "km/h", "h/day", "life [h]", "retrofit G", "G 5-95 %"], mrows,
-                        "Per machine: measured duty cycle, slip energy per auger hour (filter's model), tyre life on "
-                        "its own design (first-wearing tyre, median) and the gain of the two-way over the baseline "
-                        "at its duty cycle (logs per machine and the sources of each rate: datasets/fleet_machines)",
-                        set(range(2, 10)), small=True))
+    # the answers first (retrofit gain, life; replacement date, remaining hours): on a phone they are the
+    # columns on screen, the duty cycle behind them is a pan away
+    flagged = unreliable_machines(fs)
+    mrows = [[str(r["machine"]) + (" *" if str(r["machine"]) in flagged else ""), _pct(r["gain"]),
+              f"{_pct(r['gain_p05'])} to {_pct(r['gain_p95'])}", f"{r['life_hours']:,.0f}", str(r["design"]),
+              f"{r['mean_omega']:.2f}", f"{r['mean_mixture_mass']:,.0f}", f"{r['slip_per_auger_hour'] / 1e6:.2f}",
+              f"{r['auger_share']:.2f}", f"{r['km_per_hour']:.1f}", f"{r['hours_per_day']:.1f}"]
+             for _, r in machines.iterrows()]
+    blocks.append(Table(["machine", "retrofit G", "G 5-95 %", "life [h]", "design", "ω [rad/s]", "mixture [kg]",
+                         "slip [MJ/auger h]", "auger share", "km/h", "h/day"], mrows,
+                        "Per machine: the gain of the two-way over the baseline at its measured duty cycle, the tyre "
+                        "life on its own design (first-wearing tyre, median), then the duty cycle: auger speed, "
+                        "mixture mass, slip energy per auger hour (filter's model), share of auger time, speed and "
+                        "hours per day (logs per machine and the sources of each rate: datasets/fleet_machines)"
+                        + ("; * the fusion warned that this machine's estimates are not reliable (warnings below)"
+                           if flagged else ""),
+                        set(range(1, 11)) - {4}, small=True))
     if tyres is not None and len(tyres):
-        trows = [[str(r["machine"]), str(r["tyre"]), str(r["last_reading"]), f"{r['depth_last_mm']:.1f}",
-                  f"{r['depth_fitted_mm']:.2f}", f"{r['remaining_hours']:,.0f}",
+        trows = [[str(r["machine"]), str(r["tyre"]), _date(r["replacement_date"]), f"{r['remaining_hours']:,.0f}",
                   f"{r['remaining_hours_p05']:,.0f} to {r['remaining_hours_p95']:,.0f}", f"{r['remaining_days']:,.0f}",
-                  str(r["replacement_date"])] for _, r in tyres.iterrows()]
-        blocks.append(Table(["machine", "tyre", "last reading", "read [mm]", "fitted [mm]", "remaining [h]",
-                             "5-95 % [h]", "remaining [d]", "replacement (median)"], trows,
-                            "Per tyre: depth at the last reading (read and fitted), remaining operating hours to the "
-                            "replacement depth with their interval, and the date", {3, 4, 5, 7}, small=True))
+                  _date(r["last_reading"]), f"{r['depth_last_mm']:.1f}", f"{r['depth_fitted_mm']:.2f}"]
+                 for _, r in tyres.iterrows()]
+        blocks.append(Table(["machine", "tyre", "replacement (median)", "remaining [h]", "5-95 % [h]",
+                             "remaining [d]", "last reading", "read [mm]", "fitted [mm]"], trows,
+                            "Per tyre: the date it reaches the replacement depth (median), the remaining operating "
+                            "hours with their interval and days, then the last reading: its date and depth (read "
+                            "and fitted)", {3, 4, 5, 7, 8}, small=True))
     warn = fs.get("warnings") or []
     if warn:
         blocks.append(Para("Warnings of the fleet assessment: " + " · ".join(warn), "warning"))
