@@ -188,3 +188,29 @@ def test_every_summary_the_pipeline_writes_is_declared(run_folder):
     assert fused, "the run fused its field log"
     problems += [p for doc in fused.values() for p in check("fusion", doc)]
     assert problems == []
+
+
+def test_the_answer_comes_first_with_the_best_evidence_and_its_verdict(report, run_folder):
+    """No fleet here: the best evidence is the model's Monte Carlo; P and the word come from its samples."""
+    from feedmix.report.build import _VERDICT_SAYS
+    from feedmix.verdict import claim_verdict
+
+    html = (report[0] / "report.html").read_text()
+    md = (report[0] / "report.md").read_text()
+    gain = pd.read_parquet(run_folder / "datasets" / "gain" / "part-0.parquet")["gain"]
+    v = claim_verdict(gain, (0.16, 0.20))
+    start = html.index('<section id="headline">')
+    assert start < html.index('<div class="answer') < html.index('<table class="headline">')
+    for text in (f"G = {pct(v.median)}", f"5-95 % interval {pct(v.p05)} to {pct(v.p95)}",
+                 f"P(G ≥ 16 %) = {pct(v.p_at_least, False, 0)}", _VERDICT_SAYS[v.word], "(model only)",
+                 "Rests on: the model alone"):
+        assert text in html and text in md, text
+    assert f'class="answer {v.word}"' in html
+
+
+def test_a_regime_in_the_gain_summary_is_said_in_the_answer():
+    from feedmix.report.build import regime_text
+
+    assert regime_text({}) == ""
+    text = regime_text({"regime": {"p_slide": 0.3, "gain": {"slide": {"median": 0.12}, "stick": 0.02}}})
+    assert text == "friction regime: P(standing tyres slide) = 30 %, G +12.0 % where they slide, G +2.0 % where they stick"

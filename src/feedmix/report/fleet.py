@@ -33,11 +33,11 @@ UNRELIABLE = "not reliable"
 
 
 def unreliable_machines(fs: dict) -> set[str]:
-    """Machines whose fusion warnings say their estimates are not reliable (``fusion_warnings`` name the machine)."""
+    """Machines whose fusion warnings say their estimates are not reliable (``fusion_warnings``: "machine M03: ...")."""
     out = set()
-    for w in fs.get("fusion_warnings") or []:
-        if UNRELIABLE in str(w):
-            out.add(str(w).split(":", 1)[0].split("/", 1)[0].strip())
+    for w in map(str, fs.get("fusion_warnings") or []):
+        if UNRELIABLE in w and w.startswith("machine ") and ":" in w:
+            out.add(w[len("machine "):].split(":", 1)[0].strip())
     return out
 
 
