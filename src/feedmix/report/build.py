@@ -242,7 +242,11 @@ def best_evidence(run: Run) -> tuple[str, object, str]:
                 f"{fs['machines']} machines' fused logs and {fit.get('readings', 0)} tread readings of "
                 f"{fit.get('tyres', 0)} tyres (the fleet's fit of the wear law)"
                 + ("" if fit.get("separated") else "; the readings do NOT separate k_a from the background wear, "
-                   "so the interval is mostly the study bands'"))
+                   "so the interval is mostly the study bands'")
+                + ("; the readings hardly constrain the abradability k_a (the fit's warning below): the answer "
+                   "rests on the measured slip energies more than on the readings"
+                   if fit.get("separated") and any(str(w).startswith(K_A_NOT_FIXED) for w in fs.get("warnings") or [])
+                   else ""))
     if fs and run.fleet_prior is not None and len(run.fleet_prior):
         return ("measured duty cycles", run.fleet_prior["gain"],
                 f"{fs['machines']} machines' fused logs; the wear law from the study bands (no tread readings)")
