@@ -86,7 +86,9 @@ MEASURE = """
   for (const i of imgs) { try { await i.decode(); } catch (e) {} }
   return JSON.stringify({
     page: document.documentElement.scrollWidth,
-    images: imgs.map(i => ({w: i.naturalWidth, right: i.getBoundingClientRect().right})),
+    images: imgs.map(i => ({w: i.naturalWidth, right: i.getBoundingClientRect().right,
+                            box: i.closest('div.figscroll') ? i.closest('div.figscroll').getBoundingClientRect().right
+                                                            : null})),
     boxes: Array.from(sec.querySelectorAll('div.scroll')).map(d => ({client: d.clientWidth, scroll: d.scrollWidth,
                                                                      right: d.getBoundingClientRect().right}))});
 })()
@@ -116,7 +118,10 @@ def test_section_on_a_desktop_and_a_phone(page, width):
     m = json.loads(res["result"]["value"])
     assert m["page"] <= width
     assert len(m["images"]) == 1 and m["images"][0]["w"] > 0  # the gain map decodes
-    assert m["images"][0]["right"] <= width
+    # on a phone the figure keeps a legible width and pans inside its own box; the box stays on the page
+    assert m["images"][0]["box"] is not None and m["images"][0]["box"] <= width
+    if width >= 1280:
+        assert m["images"][0]["right"] <= width
     assert len(m["boxes"]) == 2 and all(box["right"] <= width for box in m["boxes"])
     if width >= 1280:  # on a desktop both tables fit their column (1 px: sub-pixel rounding)
         assert all(box["scroll"] <= box["client"] + 1 for box in m["boxes"])

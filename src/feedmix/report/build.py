@@ -695,7 +695,7 @@ def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
                              ", ".join(f"{v['model']}/{v['contact']}" for v in fits) or "none"])
             failed = failed_checks(diag)
             if failed:
-                rows.append(["consistency checks", "FAILED: " + "; ".join(failed)])
+                rows.append(["consistency checks", f"{len(failed)} FAILED (the warning below the table)"])
             sec.blocks.append(Table(["fusion", ""], rows, "Fusion summary", small=True))
             if failed:  # beside the numbers they qualify, even where the fusion's own warnings are silent
                 sec.blocks.append(Para("**The fusion's consistency checks fail:** " + "; ".join(failed) + ".",
