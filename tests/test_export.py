@@ -22,10 +22,19 @@ def runs(tmp_path_factory):
     """Two small study runs that differ in k_a only."""
     root = tmp_path_factory.mktemp("export")
     for name, k_a in (("a", "1e-4"), ("b", "2e-4")):
-        res = cli("wear", "--config", "pipelines/default.toml", "--samples", "4", "--jobs", "1",
-                  "-S", f"wear.k_a={k_a}", "--out", root / name, "-q")
+        res = CliRunner().invoke(main, ["wear", "--config", "pipelines/default.toml", "--samples", "4", "--jobs", "1",
+                                        "-S", f"wear.k_a={k_a}", "--out", str(root / name), "--json"])
         assert res.exit_code == 0, res.output
+        (root / f"{name}.stdout").write_text(res.stdout)
     return root
+
+
+@pytest.mark.slow
+def test_wear_json_is_the_run_folders_summaries(runs):
+    doc = json.loads((runs / "a.stdout").read_text())  # standard output holds the JSON object only
+    assert doc["feedmix_version"] and doc["gain_summary"]["n"] == 4
+    assert doc["wear_summary"] == json.loads((runs / "a" / "wear_summary.json").read_text())
+    assert {t["design"] for t in doc["tyres"]} == {"baseline", "two-way"}
 
 
 @pytest.mark.slow
