@@ -130,7 +130,7 @@ JSON.stringify({
   boxes: Array.from(document.querySelectorAll('div.scroll')).map(d => ({
       caption: (d.querySelector('caption') || {textContent: d.firstElementChild.className}).textContent,
       client: d.clientWidth, scroll: d.scrollWidth, right: d.getBoundingClientRect().right})),
-  images: Array.from(document.images).map(i => i.getBoundingClientRect().right)
+  images: Array.from(document.images).map(i => (i.closest('div.figscroll') || i).getBoundingClientRect().right)
 })
 """
 
@@ -155,6 +155,7 @@ def test_phone_page_never_wider_than_the_screen(page):
     assert m["page"] <= 390, "the page scrolls sideways on a phone"
     for box in m["boxes"]:
         assert box["right"] <= 390, box  # a wide table scrolls inside its box, not the page
+    # a figure keeps a legible width and pans inside its own box, which stays on the screen
     assert all(right <= 390 for right in m["images"])
     # the headline's numbers, interval included, are on the first screen and inside its width
     assert m["headline_top"] < 844
