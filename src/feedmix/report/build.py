@@ -516,7 +516,9 @@ def gain_section(run: Run, fig: _Figures) -> Section:
                                                          claim),
                   f"Left: durability gain G over {g['n']} paired Monte Carlo samples (both designs see the same "
                   f"parameters), the paper's {band_text(claim)} shaded (cross-hatched), median solid, 5 % and 95 % "
-                  "dashed, the defaults dash-dotted; the samples beyond the 99th percentile are counted in one grey, "
+                  f"dashed (a percentile beyond the axis is named in the legend), the defaults dash-dotted; the axis "
+                  f"covers the region that matters, up to {fg.REGION:g} times the claim's high end (or the 99th "
+                  "percentile, where the samples end sooner), and the samples beyond it are counted in one grey, "
                   "hatched bar set apart on the right (its label gives their number and the largest gain). Right: "
                   "each sample's G, all of them, against the mixer's share s of baseline wear, with the closed form "
                   "G = 1/(1 - s(1 - r)) - 1: the gain is a function of s, and s is what is uncertain.",
