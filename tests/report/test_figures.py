@@ -209,3 +209,18 @@ def test_unbalance_axis_follows_the_bulk_of_the_band():
     # a band of one width everywhere stays on the axes, without a note
     fig = figures.unbalance(fusion.assign(unbalance_force_std=20.0), 23_663.0)
     assert len(fig.axes[0].texts) == 0
+
+
+def test_histogram_axis_shows_the_region_that_matters():
+    """A tail to +400 % (the default's) squeezed 0-20 % into 8 % of the axis; now the claim's region has a third."""
+    rng = np.random.default_rng(5)
+    g = np.exp(rng.normal(np.log(0.04), 1.6, 1000))
+    samples = pd.DataFrame({"gain": g, "share": g / (1 + g), "ratio": np.full(g.size, 0.2)})
+    summary = {"median": float(np.median(g)), "p05": float(np.percentile(g, 5)), "p95": float(np.percentile(g, 95))}
+    assert summary["p95"] > 0.5  # the 95 % point lies beyond 2.5 times the claim's high end
+    fig = figures.gain_distribution(samples, summary, 0.019, None, (0.16, 0.20))
+    ax = fig.axes[0]
+    lo, hi = ax.get_xlim()
+    assert (20 - lo) / (hi - lo) >= 1 / 3
+    labels = ax.get_legend_handles_labels()[1]
+    assert any(lab.startswith("95 % at ") and "beyond the axis" in lab for lab in labels), labels
