@@ -43,3 +43,19 @@ def test_write_outputs_round_trips_the_result_row_group_by_row_group(tmp_path, m
                   if any("DICTIONARY" in e for e in rg.column(i).encodings)}
     assert dictionary == set(fio.DICTIONARY_COLUMNS)
     assert json.loads(js_path.read_text())["n"] == 2_345
+
+
+def test_fuse_file_leaves_the_allocator_alone_and_restores_numpys_switch(tmp_path, monkeypatch):
+    """A library call does not change the process: mallopt is the command's (`feedmix fuse`), not fuse_file's."""
+    import pytest
+
+    from feedmix.errors import FeedmixError
+
+    def no(*a, **k):
+        raise AssertionError("fuse_file changed the C allocator's thresholds")
+
+    monkeypatch.setattr(fio, "_large_allocations_by_mmap", no)
+    before = fio._huge_pages(True)  # read the switch (and set it on)
+    with pytest.raises((FeedmixError, OSError)):
+        fio.fuse_file(tmp_path / "missing.parquet", None, None, None, tmp_path / "out")
+    assert fio._huge_pages(before) in (True, None)  # on again after the call, as it was before it
