@@ -327,8 +327,12 @@ def wear(config, sets, samples, seed, jobs, out, as_json, quiet, verbose):
                f"5-95 % [{gs['p05']:+.1%}, {gs['p95']:+.1%}] (n = {gs['n']}, {gs['n_failed']} without a result)")
     k16, k20 = (c["k_a_for_claim"][f"{g:.2f}"] for g in c["claim"])
     inside = "inside" if gs["claim_inside_interval"] else "not inside"
+    from .verdict import claim_verdict
+
+    v = claim_verdict(CATALOG["gain"].load(out)["gain"], c["claim"])
     click.echo(f"paper's +{c['claim'][0] * 100:.0f}-{c['claim'][1] * 100:.0f} %: needs k_a = {k16:.3g}-{k20:.3g} mm^3/J "
-               f"(set {ws['params']['wear']['k_a']:.3g}); the claim lies {inside} the 5-95 % interval")
+               f"(set {ws['params']['wear']['k_a']:.3g}); the claim lies {inside} the 5-95 % interval; verdict on "
+               f"G >= {c['claim'][0] * 100:.0f} %: {v.word}, P = {v.p_at_least * 100:.0f} % (the report's answer)")
     if ws["calibration"]:
         fit = ws["calibration"]
         click.echo(f"calibrated k_a = {fit['k_a']:.3g} +- {fit['k_a_std']:.2g} mm^3/J from {fit['n']} measurements"

@@ -349,14 +349,26 @@ def headline(root: Path) -> str | None:
     def pc(x):
         return f"{x * 100:+.1f} %"
 
+    def verdict(table: str) -> str:
+        """The claim verdict on a table's gain samples, as the report's answer says it (feedmix.verdict)."""
+        from ..verdict import claim_verdict
+
+        try:
+            v = claim_verdict(CATALOG[table].load(root)["gain"], c["claim"])
+        except (CatalogError, KeyError):
+            return ""
+        return f"; claim G >= {c['claim'][0] * 100:.0f} %: {v.word} (P = {v.p_at_least * 100:.0f} %)"
+
     text = (f"durability gain of {c['improved']} over {c['baseline']}: median {pc(g['median'])}, 5-95 % "
-            f"{pc(g['p05'])} to {pc(g['p95'])} (Monte Carlo, n = {g['n']}); {pc(c['gain'])} at the defaults")
+            f"{pc(g['p05'])} to {pc(g['p95'])} (Monte Carlo, n = {g['n']}); {pc(c['gain'])} at the defaults"
+            + verdict("gain"))
     if CATALOG["fleet_summary"].exists(root):
         f = CATALOG["fleet_summary"].load(root)
         top, what = (f["rungs"]["tread"], "measured duty cycles and tread readings") if "tread" in f["rungs"] else (
             f["rungs"]["duty_cycles"], "measured duty cycles, wear law from the bands")
         text += (f"\nfleet of {f['machines']} machines ({what}): median {pc(top['median'])}, 5-95 % "
-                 f"{pc(top['p05'])} to {pc(top['p95'])}")
+                 f"{pc(top['p05'])} to {pc(top['p95'])}"
+                 + verdict("fleet_posterior" if "tread" in f["rungs"] else "fleet_prior"))
     report = root / CATALOG["report"].path
     return text + (f" -> {report}" if report.is_file() else "")
 
