@@ -120,7 +120,13 @@ def headline(run) -> dict:
     c = ws["comparison"]
     out = {"gain at the defaults": c["gain"], "mixer share s": c["share"], "slip ratio r": c["ratio"],
            "gain median (model)": gs["median"], "gain p05 (model)": gs["p05"], "gain p95 (model)": gs["p95"],
-           "P(G in claim band) (model)": gs.get("claim_fraction_in_band"), "Monte Carlo n": gs["n"]}
+           "share of samples in the claim band (model)": gs.get("fraction_in_claim"), "Monte Carlo n": gs["n"]}
+    from .verdict import claim_verdict
+
+    if CATALOG["gain"].exists(run):
+        v = claim_verdict(CATALOG["gain"].load(run)["gain"], c["claim"])
+        out[f"P(G >= {c['claim'][0]:.0%}) (model)"] = v.p_at_least
+        out["claim verdict (model)"] = v.word
     if ws.get("gain_calibrated") is not None:
         out["gain with the calibrated k_a"] = ws["gain_calibrated"]
     if CATALOG["fleet_summary"].exists(run):
