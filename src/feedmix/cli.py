@@ -525,7 +525,7 @@ def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, ou
     from .config import find_definition, load_config
     from .designs import get_design
     from .errors import InputFileError
-    from .fusion.io import _large_allocations_by_mmap, fuse_file
+    from .fusion.io import fuse_file, large_allocations_by_mmap
     from .pipeline.store import lock_if_run_folder, refuse_foreign_outputs
 
     cfg = load_config(find_definition(config) if config else None, sets, require_cycle=False)
@@ -534,7 +534,7 @@ def fuse(log, design, sensor_height, sets, config, calibrate, model, contact, ou
         settings = settings.replace(sensor_height=float(sensor_height))
     settings = settings.replace(**{k: v for k, v in (("model", model), ("contact", contact)) if v is not None})
     refuse_foreign_outputs(out, ["fusion.parquet", "fusion.json"])  # about --out, not the log: before the try
-    _large_allocations_by_mmap()  # process-wide: this process is the command's own (fuse_file leaves it alone)
+    large_allocations_by_mmap()  # process-wide: this process is the command's own (fuse_file leaves it alone)
     try:
         with lock_if_run_folder(out):
             res, paths = fuse_file(log, cfg.params, get_design(design, cfg.designs), settings, out,

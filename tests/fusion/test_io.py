@@ -54,7 +54,7 @@ def test_fuse_file_leaves_the_allocator_alone_and_restores_numpys_switch(tmp_pat
     def no(*a, **k):
         raise AssertionError("fuse_file changed the C allocator's thresholds")
 
-    monkeypatch.setattr(fio, "_large_allocations_by_mmap", no)
+    monkeypatch.setattr(fio, "large_allocations_by_mmap", no)
     before = fio._huge_pages(True)  # read the switch (and set it on)
     with pytest.raises((FeedmixError, OSError)):
         fio.fuse_file(tmp_path / "missing.parquet", None, None, None, tmp_path / "out")

@@ -70,7 +70,7 @@ MMAP_THRESHOLD = 16 << 20
 TRIM_THRESHOLD = 16 << 20
 
 
-def _large_allocations_by_mmap(threshold: int = MMAP_THRESHOLD, trim: int = TRIM_THRESHOLD):
+def large_allocations_by_mmap(threshold: int = MMAP_THRESHOLD, trim: int = TRIM_THRESHOLD):
     """Fix glibc's mmap and trim thresholds (M_MMAP_THRESHOLD, M_TRIM_THRESHOLD, mallopt(3)) for a long log.
 
     By default glibc raises its mmap threshold to the size of each freed mmapped block (up to
@@ -102,7 +102,7 @@ def _huge_pages(enabled: bool) -> bool | None:
     huge pages.  Where the kernel then compacts memory at the first touch (transparent_hugepage
     defrag ``madvise``, the usual default), a fresh 250 MB array (one (N, 11) array of an 8 h log)
     took 0.6 s to first write against 0.09 s with ordinary pages, and a fusion's largest arrays are
-    fresh memory (:func:`_large_allocations_by_mmap`).  Interleaved runs of the 8 h command (load
+    fresh memory (:func:`large_allocations_by_mmap`).  Interleaved runs of the 8 h command (load
     2-3): 14.0 and 15.7 s with huge pages, 13.6 and 14.0 s without (16.3 and 16.5 s against 13.7 and
     14.7 s with every array mmapped).  Later passes over the arrays ran as fast either way.  None
     (nothing changed) where NumPy has no such switch.
@@ -132,7 +132,7 @@ def fuse_file(log_path, params, design, settings: FusionSettings, out_dir, calib
     Nothing is written when the input is bad (a :class:`FeedmixError` is raised first).  The
     process's settings are left as they were: NumPy's huge-page switch is restored, and the C
     allocator's thresholds, which mallopt cannot read back, are not touched (``feedmix fuse``, whose
-    process is its own, sets them first: :func:`_large_allocations_by_mmap`).
+    process is its own, sets them first: :func:`large_allocations_by_mmap`).
     """
     huge = _huge_pages(False)
     try:

@@ -76,7 +76,7 @@ SHORT_GAP = 0.01
 
 
 #: Blocks per FFT batch of :func:`convolve_same`: its temporaries (2 MB) stay under the mmap threshold of
-#: :func:`feedmix.fusion.io._large_allocations_by_mmap`, reused instead of faulted in again per batch.
+#: :func:`feedmix.fusion.io.large_allocations_by_mmap`, reused instead of faulted in again per batch.
 _CONV_BATCH = 16
 
 
