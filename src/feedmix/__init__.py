@@ -16,6 +16,7 @@ Model (pure functions and parameter sets, no I/O)
     :mod:`feedmix.wear`         the wear law: tread wear, tyre life, gain
     :mod:`feedmix.calibration`  tread-depth readings and the k_a fit
     :mod:`feedmix.reproduction` the paper's published values against the model
+    :mod:`feedmix.verdict`      the claim verdict: P(G >= claim) and one word
     :mod:`feedmix.fusion`       Kalman fusion of accelerometer logs with the model
     :mod:`feedmix.sensors`      one reader per logger format, the normalised log
 
@@ -32,6 +33,7 @@ Pipeline and edges (the only code that touches storage)
     :mod:`feedmix.pipeline.executors`   local process pool or Dask
     :mod:`feedmix.datasets`             Parquet with units and provenance, atomic writes
     :mod:`feedmix.report`               formats a run's results as HTML, Markdown, PNG
+    :mod:`feedmix.export`               a run's tables for a spreadsheet, two runs side by side
     :mod:`feedmix.cli`                  the ``feedmix`` command (also ``python -m feedmix``)
 
 Messages go to the :mod:`logging` logger ``feedmix`` (warnings at WARNING, progress lines at
