@@ -16,6 +16,7 @@ Model (pure functions and parameter sets, no I/O)
     :mod:`feedmix.wear`         the wear law: tread wear, tyre life, gain
     :mod:`feedmix.calibration`  tread-depth readings and the k_a fit
     :mod:`feedmix.reproduction` the paper's published values against the model
+    :mod:`feedmix.verdict`      the claim verdict: P(G >= claim) and one word
     :mod:`feedmix.fusion`       Kalman fusion of accelerometer logs with the model
     :mod:`feedmix.sensors`      one reader per logger format, the normalised log
 
@@ -32,7 +33,19 @@ Pipeline and edges (the only code that touches storage)
     :mod:`feedmix.pipeline.executors`   local process pool or Dask
     :mod:`feedmix.datasets`             Parquet with units and provenance, atomic writes
     :mod:`feedmix.report`               formats a run's results as HTML, Markdown, PNG
-    :mod:`feedmix.cli`                  the ``feedmix`` command
+    :mod:`feedmix.export`               a run's tables for a spreadsheet, two runs side by side
+    :mod:`feedmix.cli`                  the ``feedmix`` command (also ``python -m feedmix``)
+
+Messages go to the :mod:`logging` logger ``feedmix`` (warnings at WARNING, progress lines at
+INFO, details at DEBUG); route or silence them as any library's, e.g.
+``logging.getLogger("feedmix").setLevel(logging.WARNING)``.
 """
 
+import logging as _logging
+
 __version__ = "0.1.0"
+"""The one version source (pyproject.toml reads it: ``[tool.setuptools.dynamic]``)."""
+
+# Library use: every message of a command or a pipeline run is a record of the ``feedmix`` logger
+# (:class:`feedmix.terminal.Echo` prints on top of it); silent unless the application configures logging.
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())

@@ -26,7 +26,9 @@ def test_the_report_reads_what_the_section_formats():
 
 def test_section_shows_each_law_and_margin_as_stored(run_folder):
     run = read_run(run_folder)
-    sec = contact_section(run, _Figures())
+    figs = _Figures()
+    sec = contact_section(run, figs)
+    figs.render()  # the PNGs are rendered once the report is assembled
     laws = pd.read_parquet(run_folder / "datasets" / "contact_laws")
     margins = pd.read_parquet(run_folder / "datasets" / "breakaway")
     summary = json.loads((run_folder / "contact_summary.json").read_text())
@@ -59,7 +61,9 @@ def test_section_formats_what_it_is_given(run_folder):
     laws.loc[0, "gain"] = 0.5
     laws.loc[0, "warnings"] = "phase 'x' integrated from rest"
     run.contact = {**run.contact, "contact_laws": laws}
-    sec = contact_section(run, _Figures())
+    figs = _Figures()
+    sec = contact_section(run, figs)
+    figs.render()  # the PNGs are rendered once the report is assembled
     side = _tables(sec)["The same day and wear law under each contact law"]
     assert side.rows[0][5] == "+50.0 %"
     warnings = [b.text for b in sec.blocks if isinstance(b, Para) and b.kind == "warning"]
@@ -69,7 +73,9 @@ def test_section_formats_what_it_is_given(run_folder):
 def test_section_says_when_the_outputs_are_missing(run_folder):
     run = read_run(run_folder)
     run.contact = {}
-    sec = contact_section(run, _Figures())
+    figs = _Figures()
+    sec = contact_section(run, figs)
+    figs.render()  # the PNGs are rendered once the report is assembled
     assert [b.kind for b in sec.blocks] == ["warning"]
 
 
@@ -80,7 +86,9 @@ MEASURE = """
   for (const i of imgs) { try { await i.decode(); } catch (e) {} }
   return JSON.stringify({
     page: document.documentElement.scrollWidth,
-    images: imgs.map(i => ({w: i.naturalWidth, right: i.getBoundingClientRect().right})),
+    images: imgs.map(i => ({w: i.naturalWidth, right: i.getBoundingClientRect().right,
+                            box: i.closest('div.figscroll') ? i.closest('div.figscroll').getBoundingClientRect().right
+                                                            : null})),
     boxes: Array.from(sec.querySelectorAll('div.scroll')).map(d => ({client: d.clientWidth, scroll: d.scrollWidth,
                                                                      right: d.getBoundingClientRect().right}))});
 })()
@@ -110,7 +118,10 @@ def test_section_on_a_desktop_and_a_phone(page, width):
     m = json.loads(res["result"]["value"])
     assert m["page"] <= width
     assert len(m["images"]) == 1 and m["images"][0]["w"] > 0  # the gain map decodes
-    assert m["images"][0]["right"] <= width
+    # on a phone the figure keeps a legible width and pans inside its own box; the box stays on the page
+    assert m["images"][0]["box"] is not None and m["images"][0]["box"] <= width
+    if width >= 1280:
+        assert m["images"][0]["right"] <= width
     assert len(m["boxes"]) == 2 and all(box["right"] <= width for box in m["boxes"])
     if width >= 1280:  # on a desktop both tables fit their column (1 px: sub-pixel rounding)
         assert all(box["scroll"] <= box["client"] + 1 for box in m["boxes"])

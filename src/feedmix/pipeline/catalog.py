@@ -112,11 +112,16 @@ class Dataset:
 
     # ------------------------------------------------------------------------------------ save
     def _units(self, df: pd.DataFrame) -> dict:
+        """The columns' units: the entry's own (or the study's), a frame's ``attrs["units"]`` taking precedence
+        (a unit only the run knows, e.g. the fleet's L_bg in km or h)."""
         if self.units is None:
             from ..study import units_for
 
-            return units_for(df)
-        return {c: self.units.get(c, "") for c in df.columns}
+            base = units_for(df)
+        else:
+            base = {c: self.units.get(c, "") for c in df.columns}
+        known = df.attrs.get("units") or {}
+        return {c: known.get(c) or base[c] for c in df.columns}
 
     def save(self, root: Path, data, provenance: dict) -> None:
         """Write ``data`` under ``root`` (a staging folder) in this entry's layout."""
@@ -129,7 +134,7 @@ class Dataset:
             for key, (df, extra) in data.items():
                 self.save_partition(root, key, df, {**prov, **extra})
         elif self.kind == "json":
-            _write_json(self.location(root), data)
+            _write_json(self.location(root), self._stamped(data, self.schema_depth))
         elif self.kind == "keyed_json":
             for key, doc in data.items():
                 self.save_key(root, key, doc)
@@ -147,9 +152,17 @@ class Dataset:
         return write_parquet(df, self.partition_dir(root, key) / PART, self._units(df), meta,
                              dictionary=self.dictionary)
 
+    def _stamped(self, doc, depth: int):
+        """A document (or, ``depth`` levels down, each) with its version and schema reference (outputs.stamp)."""
+        if not self.schema or not isinstance(doc, dict):
+            return doc
+        from ..outputs import stamp
+
+        return {k: self._stamped(v, depth - 1) for k, v in doc.items()} if depth else stamp(self.schema, doc)
+
     def save_key(self, root: Path, key: str, doc: dict) -> Path:
         path = self.keyed_path(root, key)
-        _write_json(path, doc)
+        _write_json(path, self._stamped(doc, self.schema_depth))
         return path
 
     # ------------------------------------------------------------------------------------ load
@@ -242,6 +255,7 @@ def _entries():
     from ..sensors import UNITS as LOG_UNITS
     from ..breakaway import MARGIN_UNITS
     from ..simulate import COLUMNS as SIM_COLUMNS
+    from ..study import ROW_UNIT
 
     from ..fleet.units import UNITS as FLEET_UNITS
 
@@ -254,7 +268,7 @@ def _entries():
         Dataset("slip", "datasets/slip", "table", "simulate",
                 "slip energy and wear work per design, phase and wheel per day [J]"),
         Dataset("reproduction", "datasets/reproduction", "table", "simulate", "the paper reproduction table",
-                units={"paper": "", "feedmix": "", "deviation": "1"}),
+                units={"paper": ROW_UNIT, "feedmix": ROW_UNIT, "deviation": "1"}),
         Dataset("simulate_summary", "simulate_summary.json", "json", "simulate",
                 "day slip energy per design, the reproduction's deviations, the example series' settings",
                 schema="simulate_summary"),

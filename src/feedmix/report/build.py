@@ -30,7 +30,7 @@ from . import figures as fg
 from . import fleet as fleet_report
 from . import html as html_render
 from . import markdown as md_render
-from .document import Bullets, Document, Figure, Headline, Para, Pre, Section, Table
+from .document import Answer, Bullets, Document, Figure, Headline, Para, Pre, Section, Table
 
 
 class ReportInputError(FeedmixError, FileNotFoundError):
@@ -77,6 +77,7 @@ class Run:
     fleet_machines: pd.DataFrame | None = None
     fleet_tyres: pd.DataFrame | None = None
     fleet_posterior: pd.DataFrame | None = None
+    fleet_prior: pd.DataFrame | None = None
     fleet_gain_map: pd.DataFrame | None = None
     #: The pipeline's stage names in order (the provenance table's order; given by the runner).
     stage_order: tuple = ()
@@ -108,7 +109,8 @@ class Run:
                    lock=run_files.get("lock"), config_text=run_files.get("config_text"),
                    run_info=run_files.get("run_info"), fleet_summary=inputs.get("fleet_summary"),
                    fleet_machines=inputs.get("fleet_machines"), fleet_tyres=inputs.get("fleet_tyres"),
-                   fleet_posterior=inputs.get("fleet_posterior"), fleet_gain_map=inputs.get("fleet_gain_map"),
+                   fleet_posterior=inputs.get("fleet_posterior"), fleet_prior=inputs.get("fleet_prior"),
+                   fleet_gain_map=inputs.get("fleet_gain_map"),
                    contact={n: inputs.get(n) for n in contact_reads},
                    stage_order=tuple(run_files.get("stage_order") or ()), regime=regime)
 
@@ -153,19 +155,29 @@ def _png(fig) -> bytes:
 
 
 class _Figures:
-    """Numbers the figures in order and renders each to PNG bytes once."""
+    """Numbers the figures in order; :meth:`render` turns them into PNG bytes once the report is assembled.
 
-    def __init__(self, progress=None, total=0):
-        self.count = 0
+    Rendering last gives the progress its true total from the start (a total guessed before the
+    sections are built grew while they were: 10/10, then 11/11).
+    """
+
+    def __init__(self, progress=None):
         self.progress = progress
-        self.total = total
+        self.pending: list[tuple[Figure, object]] = []
 
     def __call__(self, name, fig, caption, alt) -> Figure:
-        self.count += 1
-        f = Figure(name=name, png=_png(fig), caption=caption, alt=alt, number=self.count)
-        if self.progress:
-            self.progress(self.count, max(self.total, self.count))
+        f = Figure(name=name, png=b"", caption=caption, alt=alt, number=len(self.pending) + 1)
+        self.pending.append((f, fig))
         return f
+
+    def render(self) -> None:
+        """PNG bytes of every figure, in order, with the progress (done, total)."""
+        total = len(self.pending)
+        for done, (f, fig) in enumerate(self.pending, 1):
+            f.png = _png(fig)
+            if self.progress:
+                self.progress(done, total)
+        self.pending = []
 
 
 # ---------------------------------------------------------------------------------------------- sections
@@ -200,6 +212,88 @@ def regime_row(verdict: dict, regimes: dict, roles) -> tuple[str, str, str]:
             + f". {verdict.get('decides', '').capitalize()}.")
 
 
+def param_words(key: str) -> str:
+    """A parameter's key in words for prose: ``mixer.omega`` -> ``the auger speed ω (mixer.omega)``-like text.
+
+    The parameter's own description (:meth:`feedmix.params.ParamSet.spec`) with the key in brackets; the key
+    alone where it names no parameter (a phase duration).
+    """
+    from ..params import MixerParams
+    from ..wear import WearParams
+
+    table, _, name = str(key).partition(".")
+    cls = {"mixer": MixerParams, "wear": WearParams}.get(table)
+    if cls is None or name not in cls.names() or not cls.spec(name).get("description"):
+        return str(key)
+    return f"{cls.spec(name)['description'].split(';')[0]} ({key})"
+
+
+#: What the verdict's word says, after "The paper's claim (G >= x): <word>" (feedmix.verdict).
+_VERDICT_SAYS = {
+    "above": "the whole 5-95 % interval lies at or above it",
+    "below": "the whole 5-95 % interval lies below it",
+    "undecided": "the interval runs from under half the claim to over twice it: this evidence cannot tell",
+    "overlaps": "the interval holds it: the claim is possible, and P says how likely",
+}
+
+
+def regime_text(verdict: dict) -> str:
+    """The friction regime the answer rests on, for the answer's "rests on" text ('' when the run does not say).
+
+    ``verdict`` is the run's :func:`feedmix.study.regime_verdict` (:attr:`Run.regime`): the regime the
+    evidence supports, what it rests on and what would decide it.
+    """
+    if not verdict or not verdict.get("supported"):
+        return ""
+    word = REGIME_WORDS.get(verdict["supported"], "unknown")
+    return f"friction regime: {word} ({verdict.get('basis')}; {verdict.get('decides')})"
+
+
+def best_evidence(run: Run) -> tuple[str, object, str]:
+    """The best rung of evidence the run has: (label, gain samples [-], what it rests on).
+
+    Tread readings over measured duty cycles over the model alone (:func:`feedmix.report.fleet.ladder`).
+    """
+    g = run.gain_summary
+    fs = run.fleet_summary
+    if fs and "tread" in fs["rungs"] and run.fleet_posterior is not None and len(run.fleet_posterior):
+        fit = fs.get("fit") or {}
+        return ("measured duty cycles and tread readings", run.fleet_posterior["gain"],
+                f"{fs['machines']} machines' fused logs and {fit.get('readings', 0)} tread readings of "
+                f"{fit.get('tyres', 0)} tyres (the fleet's fit of the wear law)"
+                + ("" if fit.get("separated") else "; the readings do NOT separate k_a from the background wear, "
+                   "so the interval is mostly the study bands'")
+                + ("; the readings hardly constrain the abradability k_a (the fit's warning below): the answer "
+                   "rests on the measured slip energies more than on the readings"
+                   if fit.get("separated") and any(str(w).startswith(K_A_NOT_FIXED) for w in fs.get("warnings") or [])
+                   else ""))
+    if fs and run.fleet_prior is not None and len(run.fleet_prior):
+        return ("measured duty cycles", run.fleet_prior["gain"],
+                f"{fs['machines']} machines' fused logs; the wear law from the study bands (no tread readings)")
+    return ("model only", run.gain["gain"],
+            f"the model alone: no field measurement; every uncertain parameter over its study band, n = {g['n']}")
+
+
+def answer_block(run: Run) -> Answer:
+    """The one answer at the top of the report (the best evidence's G, its verdict on the claim, its basis)."""
+    from ..verdict import claim_verdict
+
+    claim = tuple(run.wear_summary["comparison"]["claim"])
+    label, samples, basis = best_evidence(run)
+    v = claim_verdict(samples, claim)
+    regime = regime_text(run.regime)
+    synthetic = (" **Synthetic fleet twin, not measured data.**"
+                 if run.fleet_summary and run.fleet_summary.get("example") and label != "model only" else "")
+    return Answer(
+        label=f"Durability gain G of the two-way design, on the best evidence this run has ({label})",
+        value=f"G = {pct(v.median)}", interval=f"(5-95 % interval {pct(v.p05)} to {pct(v.p95)})",
+        verdict=f"The paper's claim, G ≥ {pct(claim[0], False, 0)}: **{v.word}**, P(G ≥ {pct(claim[0], False, 0)}) = "
+                f"{pct(v.p_at_least, False, 0)}; {_VERDICT_SAYS[v.word]}.",
+        word=v.word,
+        basis=f"Rests on: {basis}" + (f"; {regime}" if regime else "") + "." + synthetic
+              + " The other rungs of evidence are in the table below.")
+
+
 def headline_section(run: Run, fig: _Figures) -> Section:
     ws = run.wear_summary
     c = ws["comparison"]
@@ -219,8 +313,8 @@ def headline_section(run: Run, fig: _Figures) -> Section:
          + (f" ({g['n_failed']} without a result)" if g["n_failed"] else "")),
         ("The paper's claim", f"{pct(claim[0])} to {pct(claim[1])}",
          f"Abstract and Conclusions 3: the two-way auger makes the tyres last {band} longer"),
-        ("Claim inside the 5-95 % interval?", "yes" if inside else "no",
-         f"{pct(g['fraction_in_claim'], False, 0)} of the samples fall inside the paper's band"),
+        ("Claim inside the model-only 5-95 % interval?", "yes" if inside else "no",
+         f"{pct(g['fraction_in_claim'], False, 0)} of the model's Monte Carlo samples fall inside the paper's band"),
         ("Gain at the default parameters", pct(c["gain"]),
          f"mixer share of baseline wear s = {pct(c['share'], False)}, slip-work ratio r = {c['ratio']:.3f}"),
         ("Abradability k_a that gives the claim",
@@ -240,9 +334,12 @@ def headline_section(run: Run, fig: _Figures) -> Section:
                         + " mm³/J." if len(cal.get("k_a_by_law") or {}) > 1 else "")
                      + "".join(f" Warning: {w}." for w in cal.get("warnings") or []) + example))
     else:
-        rows.append(("Gain with the calibrated k_a", "not calibrated",
-                     "the fleet's tread readings calibrate the wear law in the ladder above; no single-design "
-                     "tread CSV" if run.fleet_summary else "the run's definition names no tread-depth CSV"))
+        fleet_fit = bool(run.fleet_summary and "tread" in run.fleet_summary["rungs"])
+        rows.append(("Gain with a k_a calibrated on one design's tread CSV",
+                     "see the tread-readings rung" if fleet_fit else "not calibrated",
+                     "the fleet's tread readings calibrate the wear law (the rung '+ tread readings' above); "
+                     "no single-design tread CSV is named" if fleet_fit
+                     else "the run's definition names no tread-depth CSV"))
     if run.regime:
         rows.insert(1, regime_row(run.regime, g["regimes"], roles=list(design_roles(run))))
     if run.fleet_summary:  # the evidence ladder first (its first rung is the Monte Carlo's row)
@@ -250,6 +347,7 @@ def headline_section(run: Run, fig: _Figures) -> Section:
     top = g["largest_swing"]
     s_needed = c["share_for_claim"]
     blocks = [
+        answer_block(run),
         Headline(rows),
         Para(f"**Reading.** The two-way auger's net unbalance radius is {c['radius_ratio']:.2f} of the baseline's, "
              f"so the slip work per day falls to r = {c['ratio']:.2f} of the baseline's. How much longer the tyres "
@@ -258,7 +356,7 @@ def headline_section(run: Run, fig: _Figures) -> Section:
              f"{pct(s_needed[1], False, 0)}; the defaults give s = {pct(c['share'], False)}. The share is set by "
              f"the abradability k_a against the background wear (rolling, turning, road crown), neither of which "
              f"the paper measures; the Monte Carlo samples both over their plausible bands, and the tornado chart "
-             f"shows which parameter moves G most: {top['parameter']} ({pct(top['gain_low'])} to "
+             f"shows which parameter moves G most: {param_words(top['parameter'])} ({pct(top['gain_low'])} to "
              f"{pct(top['gain_high'])} over its band)."),
     ]
     if run.fleet_summary:
@@ -277,11 +375,12 @@ def headline_section(run: Run, fig: _Figures) -> Section:
             blocks.append(Para("**The fleet fit warns:** " + " ".join(f"{w}." if not w.endswith(".") else w
                                                                        for w in said), "warning"))
     if inside:
-        blocks.append(Para("The paper's band lies inside the 5-95 % interval: the claim is consistent with the model, "
-                           "but so are gains several times smaller or larger. The model does not confirm the "
-                           f"{band} figure; it shows what it rests on.", "note"))
+        blocks.append(Para("The paper's band lies inside the model-only 5-95 % interval: the claim is consistent with "
+                           "the model, but so are gains several times smaller or larger. The model does not confirm "
+                           f"the {band} figure; it shows what it rests on.", "note"))
     else:
-        blocks.append(Para("The paper's band does not lie inside the 5-95 % interval of the Monte Carlo.", "warning"))
+        blocks.append(Para("The paper's band does not lie inside the 5-95 % interval of the model-only Monte Carlo.",
+                           "note"))
     failed = int(g["n_failed"])
     if failed:
         reasons = "; ".join(f"{n} × {r}" for r, n in sorted(g["failures"].items(), key=lambda x: -x[1])[:3])
@@ -439,7 +538,9 @@ def gain_section(run: Run, fig: _Figures) -> Section:
                                                          claim),
                   f"Left: durability gain G over {g['n']} paired Monte Carlo samples (both designs see the same "
                   f"parameters), the paper's {band_text(claim)} shaded (cross-hatched), median solid, 5 % and 95 % "
-                  "dashed, the defaults dash-dotted; the samples beyond the 99th percentile are counted in one grey, "
+                  f"dashed (a percentile beyond the axis is named in the legend), the defaults dash-dotted; the axis "
+                  f"covers the region that matters, up to {fg.REGION:g} times the claim's high end (or the 99th "
+                  "percentile, where the samples end sooner), and the samples beyond it are counted in one grey, "
                   "hatched bar set apart on the right (its label gives their number and the largest gain). Right: "
                   "each sample's G, all of them, against the mixer's share s of baseline wear, with the closed form "
                   "G = 1/(1 - s(1 - r)) - 1: the gain is a function of s, and s is what is uncertain.",
@@ -535,13 +636,50 @@ def _comparison(summary: dict | None) -> dict | None:
     return (summary or {}).get("model_comparison")
 
 
+#: What NIS is, said where the report first uses it.
+NIS_EXPLAINED = ("NIS (normalised innovation squared) is each measurement's surprise for the filter: the squared "
+                 "difference between what it measured and what the filter predicted, divided by the variance the "
+                 "filter expected. Where the filter's noise model fits the data it averages 1 per channel and 95 % "
+                 "of its values lie inside their chi-square band")
+
+#: Whiteness: with 95 % bounds about 95 % of the innovations' autocorrelation lags lie inside; of 20 lags,
+#: 17 or more inside has a probability of 98 % for white innovations, so fewer than 85 % inside is a failed check.
+WHITE_MIN_INSIDE = 0.85
+
+
+def failed_checks(diag: dict) -> list[str]:
+    """The fusion's consistency checks that its diagnostics fail, one sentence each (empty when all pass).
+
+    Read from the same ``diagnostics`` the summary table shows: the mean NIS per channel outside its
+    band, and innovations that are not white (too few autocorrelation lags inside their 95 % bound).
+    """
+    out = []
+    band = diag.get("nis_mean_band")
+    if diag.get("nis_mean_in_band") is False and band:
+        out.append(f"the mean NIS per channel, {num(diag.get('nis_mean_per_dof'))}, lies outside its 95 % band "
+                   f"{num(band[0])} to {num(band[1])}: the filter's assumed noise does not match this log's, so its "
+                   "±σ are not exact")
+    for ch, w in (diag.get("whiteness") or {}).items():
+        inside = w.get("fraction_inside")
+        if isinstance(inside, (int, float)) and inside < WHITE_MIN_INSIDE:
+            out.append(f"the innovations of channel {ch} are not white: {inside:.0%} of their autocorrelation lags "
+                       f"lie inside the ±{num(w.get('bound_95'), 2)} bound (about 95 % if white; largest "
+                       f"{num(w.get('max_abs'), 2)}): the model leaves a pattern in the data unexplained")
+    return out
+
+
 def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
     if not run.logs:
-        return [Section("field", "Field logs", [Para("This run has no field logs (the config's [sensors] logs is "
-                                                     "empty), so there is no measured data to set against the model.")])]
+        fs = run.fleet_summary
+        text = ("This run fuses no single field log (the definition's sensors.logs is empty); "
+                f"the fleet's {fs['machines']} machines' logs are fused in the fleet stage: see 'Field evidence: "
+                "the fleet'." if fs else
+                "This run has no field logs (the definition's sensors.logs is empty), so there is no measured data "
+                "to set against the model.")
+        return [Section("field", "Field logs", [Para(text)])]
     out = [Section("field", "Field logs", [Para(f"{len(run.logs)} field log(s) were ingested and fused with the model "
                                                 "(Kalman filter and smoother); the estimates below carry their "
-                                                "uncertainty.")])]
+                                                f"uncertainty. {NIS_EXPLAINED}.")])]
     for lg in run.logs:
         sec = Section(f"log-{lg.stem}", f"Log {lg.stem}", [], level=3)
         s = lg.summary or {}
@@ -579,7 +717,13 @@ def fieldlog_section(run: Run, fig: _Figures) -> list[Section]:
             if fits is not None:
                 rows.append(["variants the declared unbalance fits",
                              ", ".join(f"{v['model']}/{v['contact']}" for v in fits) or "none"])
+            failed = failed_checks(diag)
+            if failed:
+                rows.append(["consistency checks", f"{len(failed)} FAILED (the warning below the table)"])
             sec.blocks.append(Table(["fusion", ""], rows, "Fusion summary", small=True))
+            if failed:  # beside the numbers they qualify, even where the fusion's own warnings are silent
+                sec.blocks.append(Para("**The fusion's consistency checks fail:** " + "; ".join(failed) + ".",
+                                       "warning"))
         cmp_ = _comparison(lg.summary)
         if cmp_ is None and s:
             sec.blocks.append(Para("The fusion summary holds no model-vs-measurement data (its 'model_comparison' "
@@ -684,8 +828,7 @@ def provenance_section(run: Run) -> Section:
 
 def assemble(run: Run, progress=None) -> Document:
     """The report of a run as a :class:`Document` (figures rendered to PNG)."""
-    n_fig = 6 + sum(4 for _ in run.logs)
-    fig = _Figures(progress, n_fig)
+    fig = _Figures(progress)
     c = run.wear_summary["comparison"]
     doc = Document(
         title="Tyre wear of the mobile feed mixer: single-thread against two-way auger",
@@ -705,6 +848,7 @@ def assemble(run: Run, progress=None) -> Document:
                                                        run.fleet_posterior, run.fleet_gain_map, run.gain_summary,
                                                        fig))
     doc.sections.append(provenance_section(run))
+    fig.render()
     return doc
 
 
