@@ -1159,9 +1159,9 @@ def regime_verdict(regime: Mapping, fusions, baseline: str) -> dict:
     out["supported"] = regime.get("supported", "unknown")
     p = (regime.get("p_slide") or {}).get("baseline")
     out["basis"] = ("the friction band alone" if p is None else
-                    f"the friction band: the {baseline}'s standing tyres slide in {p:.0%} of the samples")
-    out["decides"] = (f"a standstill log of the {baseline} with the auger on and a full hopper decides it "
-                      "(fused with the tyre law: stick or slide)")
+                    f"the friction band: the {baseline}'s standing tyres slide in {p * 100:.0f} % of the samples")
+    out["decides"] = (f"a standstill log of the {baseline} with the auger on and a full hopper, fused with the "
+                      "tyre law, decides it: stick or slide")
     return out
 
 

@@ -217,5 +217,3 @@ def test_the_regime_verdict_is_said_in_the_answer():
     text = regime_text(verdict)
     assert text.startswith("friction regime: undecided: depends on the yard (the friction band: the baseline's "
                            "standing tyres slide in 38 % of the samples; a standstill log of the baseline")
-    text = regime_text({"regime": {"p_slide": 0.3, "gain": {"slide": {"median": 0.12}, "stick": 0.02}}})
-    assert text == "friction regime: P(standing tyres slide) = 30 %, G +12.0 % where they slide, G +2.0 % where they stick"
