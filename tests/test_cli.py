@@ -147,3 +147,30 @@ def test_fuse_contact_and_model_are_checked_choices(tmp_path):
               "--out", str(tmp_path / "o"))
     assert res.exit_code == 2 and "fusion.contact=foo" in res.output and "known laws" in res.output
     assert not (tmp_path / "o").exists()
+
+
+def test_help_of_every_command_imports_nothing_heavy():
+    """``--help`` answers without importing numpy or feedmix beyond the CLI (issue 25: <= 0.3 s).
+
+    A fresh interpreter, since this test process has imported everything already; the time itself depends on
+    the machine's load, the imports do not.
+    """
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from feedmix.cli import main\n"
+        "cmds = [[], ['simulate'], ['paper'], ['ingest'], ['wear'], ['calibrate'], ['fuse'], ['report'],\n"
+        "        ['pipeline'], ['pipeline', 'run'], ['pipeline', 'list'], ['pipeline', 'status']]\n"
+        "for cmd in cmds:\n"
+        "    try:\n"
+        "        main(cmd + ['--help'])\n"
+        "    except SystemExit as exc:\n"
+        "        assert exc.code == 0, cmd\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('numpy', 'numba', 'scipy', 'pandas', 'pyarrow')\n"
+        "               or (m.startswith('feedmix.') and m not in ('feedmix.cli', 'feedmix.errors')))\n"
+        "print('HEAVY', heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert out.splitlines()[-1] == "HEAVY []"

@@ -114,3 +114,10 @@ def test_feedmix_wear_pipeline_run_and_the_python_api_give_the_same_answer(tmp_p
         assert gain_summary["median"] == pytest.approx(median, rel=1e-12), name
     contact = json.loads((tmp_path / "pipeline" / "contact_summary.json").read_text())
     assert contact["laws"][StudySettings().contact]["gain"] == pytest.approx(default_gain, rel=1e-12)
+
+
+def test_the_cli_stage_choices_are_the_pipeline_stages():
+    from feedmix.cli import _STAGE_CHOICES
+    from feedmix.pipeline.stages import STAGE_NAMES
+
+    assert _STAGE_CHOICES == list(STAGE_NAMES)

@@ -321,21 +321,9 @@ def calibrate(csv_file, config, sets, design, quiet, verbose):
         click.echo("the fitted k_a is negative: the tyres wore slower than the background wear alone")
 
 
-class _StageChoice(click.Choice):
-    """The pipeline's stage names, looked up only when needed (importing the pipeline costs time)."""
-
-    def __init__(self):
-        super().__init__([])
-
-    @property
-    def choices(self):
-        from .pipeline.stages import STAGE_NAMES
-
-        return list(STAGE_NAMES)
-
-    @choices.setter
-    def choices(self, value):
-        pass
+#: The pipeline's stages (feedmix.pipeline.stages.STAGE_NAMES; written out so --help needs no import of the
+#: pipeline, a test holds them equal).
+_STAGE_CHOICES = ["simulate", "wear", "gain", "contact", "ingest", "fuse", "fleet_fuse", "fleet", "report"]
 
 
 @main.group(short_help="The staged main job: run, status, list.")
@@ -360,7 +348,7 @@ def _pipeline_options(command):
 @pipeline.command("run", short_help="Run the pipeline; redo only what changed.")
 @_pipeline_options
 @click.option("--force", is_flag=True, help="Re-run every stage.")
-@click.option("--from", "from_stage", type=_StageChoice(), default=None,
+@click.option("--from", "from_stage", type=click.Choice(_STAGE_CHOICES), default=None,
               help="Re-run from this stage on.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None, help="Worker processes [default: all cores].")
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
