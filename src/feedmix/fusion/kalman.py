@@ -636,21 +636,45 @@ def _scaled_gain(Pf, F, Pp):
 
 @numba.njit(cache=True)
 def _scaled_gain_lu(Pf, F, Pp):
-    """G = Pf F' Pp^-1 by LU (a Pp that rounding left not quite positive definite)."""
+    """G = Pf F' Pp^-1 by LU (a Pp that rounding left not quite positive definite).
+
+    Gaussian elimination with partial pivoting in loops (as LAPACK's ``gesv``; numba's
+    ``np.linalg.solve`` would compile its LAPACK bindings and error messages for this fallback).
+    """
     n = Pf.shape[0]
     d = np.empty(n)
     for i in range(n):
         d[i] = 1.0 / np.sqrt(Pp[i, i]) if Pp[i, i] > 0 else 1.0
     A = np.empty((n, n))
-    B = np.empty((n, n))
+    Y = np.empty((n, n))
     for i in range(n):
         for j in range(n):
             A[i, j] = d[i] * Pp[i, j] * d[j]
             s = 0.0
             for k in range(n):
                 s += F[i, k] * Pf[k, j]
-            B[i, j] = d[i] * s                        # D F Pf
-    Y = np.linalg.solve(A, B)                          # (D Pp D) Y = D F Pf
+            Y[i, j] = d[i] * s                        # D F Pf
+    for c in range(n):                                 # (D Pp D) Y = D F Pf: eliminate column c
+        p = c
+        for i in range(c + 1, n):
+            if abs(A[i, c]) > abs(A[p, c]):
+                p = i
+        if p != c:
+            for j in range(n):
+                A[c, j], A[p, j] = A[p, j], A[c, j]
+                Y[c, j], Y[p, j] = Y[p, j], Y[c, j]
+        for i in range(c + 1, n):
+            f = A[i, c] / A[c, c]
+            for j in range(c + 1, n):
+                A[i, j] -= f * A[c, j]
+            for j in range(n):
+                Y[i, j] -= f * Y[c, j]
+    for i in range(n - 1, -1, -1):                     # back substitution
+        for j in range(n):
+            s = Y[i, j]
+            for k in range(i + 1, n):
+                s -= A[i, k] * Y[k, j]
+            Y[i, j] = s / A[i, i]
     G = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -967,16 +991,11 @@ def _rows_times(X, A, out):
             out[k, i] = row[i]
 
 
-@numba.njit(cache=True)
 def _transform_bank(Ti, T, F, Q):
-    """``Ti F_b T`` and the symmetrised ``Ti Q_b Ti'`` for every model of a bank."""
-    Fo = np.empty_like(F)
-    Qo = np.empty_like(Q)
-    for b in range(F.shape[0]):
-        Fo[b] = loop_matmul(loop_matmul(Ti, F[b]), T)
-        q = loop_matmul(loop_matmul(Ti, Q[b]), Ti.T)
-        Qo[b] = 0.5 * (q + q.T)
-    return Fo, Qo
+    """``Ti F_b T`` and the symmetrised ``Ti Q_b Ti'`` for every model of a bank (C-contiguous, as the kernels take)."""
+    Fo = Ti @ F @ T
+    q = Ti @ Q @ Ti.T
+    return np.ascontiguousarray(Fo), np.ascontiguousarray(0.5 * (q + q.transpose(0, 2, 1)))
 
 
 def _grown(buf):
@@ -1145,55 +1164,29 @@ def filter_smooth(F, Q, H, R, z, x0, P0, tol=STEADY_TOL, pairs=(), functional: L
                         gap_cache_entries=int(s["n_gap"]))
 
 
-@numba.njit(cache=True)
-def loop_matmul(A, B):
-    """A @ B by loops (BLAS threads are far slower than this for matrices of a few dozen rows)."""
-    n, k = A.shape
-    m = B.shape[1]
-    out = np.zeros((n, m))
-    for i in range(n):
-        for l in range(k):
-            a = A[i, l]
-            if a != 0.0:
-                for j in range(m):
-                    out[i, j] += a * B[l, j]
-    return out
-
-
-@numba.njit(cache=True)
 def _rel_change(A, B):
-    s = 0.0
-    t = 0.0
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            s = max(s, abs(A[i, j] - B[i, j]))
-            t = max(t, abs(A[i, j]))
-    return s / max(t, 1e-300)
+    return float(np.max(np.abs(A - B))) / max(float(np.max(np.abs(A))), 1e-300)
 
 
-@numba.njit(cache=True)
 def _dare(F, Q, H, R):
     """Predicted steady covariance ``Pp = Q + F Pp (I + H' R^-1 H Pp)^-1 F'`` by structure-preserving doubling.
 
     Chu, Fan, Lin, "Structure-preserving doubling algorithms for nonlinear matrix
     equations", Linear Algebra Appl. 396, 2005, alg. 3.1, with A = F', G = H' R^-1 H.
-    Converges quadratically when the filter's closed loop is stable.
+    Converges quadratically when the filter's closed loop is stable.  Plain numpy (a few
+    dozen small products, once per model: compiling them cost more than running them).
     """
     n = F.shape[0]
     A = F.T.copy()
-    G = np.zeros((n, n))
-    for c in range(H.shape[0]):
-        for i in range(n):
-            for j in range(n):
-                G[i, j] += H[c, i] * H[c, j] / R[c]
+    G = (H.T / R) @ H
     X = Q.copy()
     eye = np.eye(n)
     for _ in range(100):
-        W = np.linalg.inv(eye + loop_matmul(G, X))          # (I + G X)^-1
-        AW = loop_matmul(A, W)
-        A_new = loop_matmul(AW, A)                          # A (I + G X)^-1 A
-        G_new = G + loop_matmul(loop_matmul(AW, G), A.T)            # G + A (I + G X)^-1 G A'
-        X_new = X + loop_matmul(loop_matmul(A.T, X), loop_matmul(W, A))     # X + A' X (I + G X)^-1 A
+        W = np.linalg.inv(eye + G @ X)                      # (I + G X)^-1
+        AW = A @ W
+        A_new = AW @ A                                      # A (I + G X)^-1 A
+        G_new = G + (AW @ G) @ A.T                          # G + A (I + G X)^-1 G A'
+        X_new = X + (A.T @ X) @ (W @ A)                     # X + A' X (I + G X)^-1 A
         done = _rel_change(X_new, X) < 1e-15
         A, G, X = A_new, 0.5 * (G_new + G_new.T), 0.5 * (X_new + X_new.T)
         if done:
@@ -1201,14 +1194,13 @@ def _dare(F, Q, H, R):
     return X
 
 
-@numba.njit(cache=True)
 def _stein(G, C):
     """X with ``X - G X G' = C`` by doubling (Smith's method): X = sum_k G^k C G'^k."""
     X = C.copy()
     M = G.copy()
     for _ in range(100):
-        X_new = X + loop_matmul(loop_matmul(M, X), M.T)
-        M = loop_matmul(M, M)
+        X_new = X + (M @ X) @ M.T
+        M = M @ M
         done = _rel_change(X_new, X) < 1e-15
         X = 0.5 * (X_new + X_new.T)
         if done:
@@ -1216,29 +1208,19 @@ def _stein(G, C):
     return X
 
 
-@numba.njit(cache=True)
 def _steady_state(F, Q, H, R):
     Pp = _dare(F, Q, H, R)
     m, n = H.shape
     P = Pp.copy()
     K = np.empty((m, n))
     S = np.empty(m)
-    for c in range(m):
-        pht = np.zeros(n)
-        for i in range(n):
-            for j in range(n):
-                pht[i] += P[i, j] * H[c, j]
-        s = R[c]
-        for i in range(n):
-            s += H[c, i] * pht[i]
-        S[c] = s
-        for i in range(n):
-            K[c, i] = pht[i] / s
-        for i in range(n):
-            for j in range(n):
-                P[i, j] -= pht[i] * pht[j] / s
-    G = _scaled_gain(P, F, Pp)
-    Ps = _stein(G, P - loop_matmul(loop_matmul(G, Pp), G.T))
+    for c in range(m):                                  # the sequential scalar updates of the kernels
+        pht = P @ H[c]
+        S[c] = R[c] + H[c] @ pht
+        K[c] = pht / S[c]
+        P = P - np.outer(pht, pht) / S[c]
+    G = _scaled_gain(P, F, Pp)                          # the kernels' own gain (compiled with the smoother)
+    Ps = _stein(G, P - (G @ Pp) @ G.T)
     return P, Pp, K, S, G, Ps
 
 

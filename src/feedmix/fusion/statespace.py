@@ -46,7 +46,6 @@ import numpy as np
 
 from .. import dynamics as dyn
 from ..errors import ParameterError
-from .kalman import loop_matmul  # one loop matrix product for the compiled kernels
 
 #: Filter state names and units, in order.
 STATE_NAMES = ("x1", "x2", "x3", "phi", "v1", "v2", "v3", "dphi", "f_c", "f_s", "b")
@@ -264,35 +263,29 @@ _PADE13 = np.array([64764752532480000., 32382376266240000., 7771770303897600., 1
                     960960., 16380., 182., 1.])
 
 
-@numba.njit(cache=True)
 def _expm(A, b):
     """Matrix exponential by scaling and squaring with the degree-13 Pade approximant.
 
     N. J. Higham, "The scaling and squaring method for the matrix exponential
     revisited", SIAM J. Matrix Anal. Appl. 26(4), 1179-1193, 2005 (theta_13 = 5.37).
-    Loops instead of BLAS: for matrices of a few dozen rows BLAS threads cost
-    far more than the arithmetic.
+    Plain numpy: a few dozen products of matrices of a few dozen rows take microseconds,
+    where compiling them took seconds on a user's first run.
     """
     n = A.shape[0]
-    norm = 0.0
-    for j in range(n):
-        c = 0.0
-        for i in range(n):
-            c += abs(A[i, j])
-        norm = max(norm, c)
+    norm = float(np.max(np.sum(np.abs(A), axis=0)))
     s = 0
     if norm > 5.371920351148152:
         s = int(np.ceil(np.log2(norm / 5.371920351148152)))
     X = A / (2.0 ** s)
     eye = np.eye(n)
-    X2 = loop_matmul(X, X)
-    X4 = loop_matmul(X2, X2)
-    X6 = loop_matmul(X2, X4)
-    U = loop_matmul(X, loop_matmul(X6, b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
-    V = loop_matmul(X6, b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * eye
+    X2 = X @ X
+    X4 = X2 @ X2
+    X6 = X2 @ X4
+    U = X @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
+    V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * eye
     E = np.linalg.solve(V - U, V + U)
     for _ in range(s):
-        E = loop_matmul(E, E)
+        E = E @ E
     return E
 
 
