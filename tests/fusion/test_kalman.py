@@ -235,3 +235,56 @@ def test_gap_cache_on_an_hour_of_mixer_log_equals_the_uncached_pass(params_modul
     # 1e-8 in the normalised innovations, 2e-8 in the log-likelihood)
     assert d["std"] < GAP_TOL and d["pairs"] < GAP_TOL and d["fcov"] < GAP_TOL
     assert d["x"] < 1e-2 * GAP_TOL and d["innov"] < 1e-1 * GAP_TOL and d["loglik"] < 5 * GAP_TOL
+
+
+def _random_model(seed, n=6, m=2):
+    """A stable, well-observed random model (seeded): F with spectral radius 0.95, Q and R positive."""
+    rng = np.random.default_rng(seed)
+    F = rng.normal(size=(n, n))
+    F *= 0.95 / np.max(np.abs(np.linalg.eigvals(F)))
+    A = rng.normal(size=(n, n))
+    return F, A @ A.T + 0.1 * np.eye(n), rng.normal(size=(m, n)), rng.uniform(0.5, 2.0, m)
+
+
+def test_steady_state_solves_the_riccati_and_stein_equations():
+    """The numpy doublings against scipy's DARE solver and their own equations.
+
+    1e-10 relative: both are backward-stable solutions of equations of condition about 1e2 here.
+    """
+    from scipy.linalg import solve_discrete_are
+
+    F, Q, H, R = _random_model(1)
+    P, Pp, K, S, G, Ps = kalman.steady_state(F, Q, H, R)
+    # filterpy's convention: Pp is the predicted covariance, the DARE of the dual (F', H')
+    assert Pp == pytest.approx(solve_discrete_are(F.T, H.T, Q, np.diag(R)), rel=1e-10, abs=1e-10)
+    Kf = Pp @ H.T @ np.linalg.inv(H @ Pp @ H.T + np.diag(R))
+    assert P == pytest.approx(Pp - Kf @ H @ Pp, rel=1e-10, abs=1e-10)    # the sequential updates = the joint one
+    assert G == pytest.approx(P @ F.T @ np.linalg.inv(Pp), rel=1e-10, abs=1e-10)
+    assert Ps - G @ Ps @ G.T == pytest.approx(P - G @ Pp @ G.T, rel=1e-10, abs=1e-10)
+
+
+def test_the_smoother_gain_fallback_equals_a_dense_solve():
+    """The loop LU of a Pp that is not positive definite: G = Pf F' Pp^-1 to 1e-10 (condition about 1e2)."""
+    F, Q, _, _ = _random_model(2)
+    rng = np.random.default_rng(3)
+    Pp = Q - 0.5 * np.trace(Q) / len(Q) * np.eye(len(Q))   # symmetric, indefinite: the Cholesky fails
+    assert np.min(np.linalg.eigvalsh(Pp)) < 0
+    Pf = rng.normal(size=Pp.shape)
+    Pf = Pf @ Pf.T                                      # a filtered covariance: symmetric
+    want = Pf @ F.T @ np.linalg.inv(Pp)
+    assert kalman._scaled_gain(Pf, F, Pp) == pytest.approx(want, rel=1e-10, abs=1e-10 * np.max(np.abs(want)))
+    assert kalman._scaled_gain_lu(Pf, F, Pp) == pytest.approx(want, rel=1e-10, abs=1e-10 * np.max(np.abs(want)))
+
+
+def test_discretisation_is_scipys_matrix_exponential():
+    """F = expm(A dt) and Van Loan's Q = int expm(A s) Qc expm(A s)' ds (quadrature of 2000 steps, 1e-6)."""
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(5, 5)) * 30.0          # stiff enough to need scaling and the doublings
+    Qc = np.diag(rng.uniform(0.1, 1.0, 5))
+    F, Q = ss.discretise(A, Qc, 0.01)
+    assert F == pytest.approx(expm(A * 0.01), rel=1e-12, abs=1e-12 * np.max(np.abs(F)))
+    s = (np.arange(2000) + 0.5) * 0.01 / 2000   # midpoint rule, error O(h^2) ~ 1e-7 relative
+    want = sum(expm(A * t) @ Qc @ expm(A * t).T for t in s) * 0.01 / 2000
+    assert Q == pytest.approx(want, rel=1e-6, abs=1e-6 * np.max(np.abs(want)))
