@@ -29,6 +29,7 @@ from .. import __version__
 from ..config import (Config, ConfigError, bundled_dir, dump_toml, find_definition, load_config,
                       relative_path, resolved_definition)
 from . import store
+from ..compiled import FIRST_RUN_NOTE, kernels_cached
 from ..terminal import Echo
 from .executors import make_executor
 from .catalog import CATALOG, CatalogError
@@ -200,6 +201,7 @@ def run(config=None, out=None, sets=(), sensors=(), force=False, from_stage=None
         plans = {p.name: p for p in plan(cfg, root, sensors, force, from_stage, lock)}
         chosen = [st for st in STAGES if only is None or st.name in only]
         n = len(chosen)
+        said_compiling = False
         for i, st in enumerate(chosen, start=1):
             prefix = f"[{i}/{n}] {st.name}"
             p = plans[st.name]
@@ -215,6 +217,9 @@ def run(config=None, out=None, sets=(), sensors=(), force=False, from_stage=None
                 echo.line(f"{prefix} ... up to date")
                 results.append((st.name, "up to date", 0.0))
                 continue
+            if not said_compiling and st.name != "report" and not kernels_cached():  # the report runs no kernel
+                echo.line(FIRST_RUN_NOTE)
+                said_compiling = True
             echo.line(f"{prefix} ... {st.description}")
             echo.detail(f"why: {'; '.join(forced + reasons)}")
             t0 = time.perf_counter()
