@@ -16,11 +16,7 @@ from feedmix.pipeline import plan, run
 from feedmix.pipeline.store import LockFile, RunBusyError, RunLock, hash_path
 from feedmix.config import load_config
 
-from .conftest import SMALL
-
-
-def quick(project, out, *sets, **kw):
-    return run(project / "pipelines" / "default.toml", out, [*SMALL, *sets], jobs=1, verbosity=-1, **kw)
+from .conftest import SMALL, quick
 
 
 def states(result):
@@ -28,13 +24,6 @@ def states(result):
     out = {name: what for name, what, _ in result.stages}
     assert out.pop("fleet_fuse") == "skipped" and out.pop("fleet") == "skipped"
     return out
-
-
-@pytest.fixture
-def done(project):
-    out = project / "run"
-    first = quick(project, out)
-    return project, out, first
 
 
 def test_cold_run_runs_every_stage_then_warm_run_skips_all(done):

@@ -34,14 +34,10 @@ from feedmix.pipeline.runner import definition_conflicts
 from feedmix.pipeline.stages import STAGE_NAMES
 from feedmix.pipeline.store import LockFile, Manifest, RunFolderError, RunLock, commit, hash_path, recover
 
-from .conftest import ROOT, SMALL
+from .conftest import ROOT, SMALL, quick
 from .test_crash import intact
 
 LINUX = sys.platform.startswith("linux")
-
-
-def quick(project, out, *sets, **kw):
-    return run(project / "pipelines" / "default.toml", out, [*SMALL, *sets], jobs=1, verbosity=-1, **kw)
 
 
 def cli(*args):
@@ -215,15 +211,8 @@ def test_run_lock_without_fcntl(tmp_path):
 
 # ------------------------------------------------------------------- only what feedmix wrote
 
-@pytest.fixture
-def done(project):
-    out = project / "run"
-    quick(project, out)
-    return project, out
-
-
 def test_user_files_in_output_folders_survive_runs(done):
-    project, out = done
+    project, out, _ = done
     # the attack: an input log kept in DIR/ingest/, a user's figure and notes inside output folders
     log = out / "ingest" / "my_log.csv"
     shutil.copyfile(project / "data" / "field_log_synthetic.csv", log)
@@ -290,7 +279,7 @@ def test_run_folder_below_a_file_or_in_proc_is_one_line(tmp_path, out_of):
 
 @pytest.mark.parametrize("link", ["datasets", "figures", "datasets/gain", ".feedmix/tmp"])
 def test_links_in_the_run_folder_are_not_followed(done, tmp_path, link):
-    project, out = done
+    project, out, _ = done
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     (elsewhere / "precious").mkdir()
@@ -379,7 +368,7 @@ def test_interrupted_commit_is_rolled_back_at_every_step(tmp_path, monkeypatch):
 
 
 def test_folder_of_an_older_feedmix_adopts_its_recorded_outputs(done):
-    project, out = done
+    project, out, _ = done
     (out / ".feedmix" / "manifest.json").unlink()  # as an older feedmix left it
     man = Manifest.load(out)
     assert "report.html" in man.files and "datasets/gain/part-0.parquet" in man.files
@@ -539,7 +528,7 @@ def test_click_usage_errors_are_one_line(args, message):
 
 def test_commands_writing_into_a_run_folder_take_the_lock(done, tmp_path):
     """`feedmix wear` overwrote wear_summary.json while a pipeline run used the folder; now each waits its turn."""
-    project, out = done
+    project, out, _ = done
     log = out / "datasets" / "logs" / "log=field_log_synthetic" / "part-0.parquet"
     before = snapshot(out)
     with RunLock(out):  # a pipeline run holds the folder
@@ -560,7 +549,7 @@ def test_commands_writing_into_a_run_folder_take_the_lock(done, tmp_path):
 
 
 def test_report_command_replaces_only_its_own_figures(done):
-    project, out = done
+    project, out, _ = done
     (out / "figures" / "my_plot.png").write_bytes(b"\x89PNG mine")
     (out / "figures" / "old_feedmix_figure.png").write_bytes(b"\x89PNG feedmix's")
     man = Manifest.load(out)
@@ -577,7 +566,7 @@ def test_report_command_replaces_only_its_own_figures(done):
 
 def test_report_refuses_a_folder_mixing_definitions(done):
     """A run killed after some stages of a changed definition left wear at the new k_a, gain at the old."""
-    project, out = done
+    project, out, _ = done
     quick(project, out, "wear.k_a=2e-4", only=("wear",))  # the state such a killed run leaves
     code, lines = cli("report", "--out", out)
     assert code == 2 and len(lines) == 1, lines
@@ -589,7 +578,7 @@ def test_report_refuses_a_folder_mixing_definitions(done):
 
 
 def test_dropped_logs_leave_no_outputs_behind(done):
-    project, out = done
+    project, out, _ = done
     assert (out / "datasets" / "logs").is_dir() and LockFile(out).get("fuse")
     quick(project, out, "sensors.logs=[]")
     for rel in ("datasets/logs", "datasets/fusion", "ingest", "fusion"):
@@ -603,7 +592,7 @@ def test_dropped_logs_leave_no_outputs_behind(done):
 # ---------------------------------------------------------------------- reproducible folders
 
 def test_cache_does_not_depend_on_the_working_folder_or_the_project_location(done, tmp_path_factory, monkeypatch):
-    project, out = done
+    project, out, _ = done
     elsewhere = tmp_path_factory.mktemp("elsewhere")
     monkeypatch.chdir(elsewhere)  # the attack: the same definition run from another folder
     code, lines = cli("pipeline", "status", "--config", project / "pipelines" / "default.toml", "--out", out,
@@ -619,7 +608,7 @@ def test_cache_does_not_depend_on_the_working_folder_or_the_project_location(don
 
 
 def test_status_exit_code_and_missing_sensors(done):
-    project, out = done
+    project, out, _ = done
     base = ["pipeline", "status", "--config", project / "pipelines" / "default.toml", "--out", out,
             *sum((["-S", s] for s in SMALL), [])]
     assert cli(*base)[0] == 0
