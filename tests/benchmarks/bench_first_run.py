@@ -66,6 +66,7 @@ MC = ("import sys\n"
 
 def monte_carlo(n, jobs):
     """(wall, CPU) [s] of an n-sample Monte Carlo on ``jobs`` processes (0: here), the set-up subtracted."""
+    measured([sys.executable, "-c", MC, DEFAULT, "0", "1"])  # numba's cache filled, whatever ran before
     base = measured([sys.executable, "-c", MC, DEFAULT, "0", "1"])
     run = measured([sys.executable, "-c", MC, DEFAULT, str(n), str(jobs)])
     return run[0] - base[0], run[1] - base[1]
