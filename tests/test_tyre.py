@@ -240,6 +240,7 @@ def test_coupled_monte_carlo_on_the_tyre_law_has_no_failed_sample():
     assert mc.samples["failure"].isna().all()
 
 
+@pytest.mark.slow
 def test_paired_monte_carlo_of_1000_samples_on_the_tyre_law():
     cfg = load_config("pipelines/default.toml")
     result = Study(cfg.params, cfg.wear, cfg.cycle, contact="tyre").monte_carlo(1000, 1, jobs=2)

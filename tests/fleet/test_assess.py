@@ -11,6 +11,9 @@ from feedmix.dutycycle import DutyCycle, Phase
 from feedmix.params import MixerParams
 from feedmix.wear import WearParams
 
+#: every test reads the fused synthetic fleet of the module's fixtures (about 30 s)
+pytestmark = pytest.mark.slow
+
 DAY = DutyCycle((Phase("mixing", 600.0, 3.14, 4000.0, 4000.0, 0.0, 0.5, 1),
                  Phase("transport", 300.0, 3.14, 4000.0, 4000.0, 4.2, 0.5, 1)))
 

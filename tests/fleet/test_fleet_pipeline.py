@@ -34,6 +34,7 @@ def cli(*args):
     return res.exit_code, res.output
 
 
+@pytest.mark.slow
 def test_fleet_example_runs_end_to_end(project, tmp_path):
     out = tmp_path / "run"
     code, text = cli("pipeline", "run", "--config", project / "pipelines" / "fleet-example.toml", "--out", out,
@@ -97,6 +98,7 @@ def test_bad_definition_refused(project, tmp_path, sets, words):
     assert code == 2 and words in msg, msg
 
 
+@pytest.mark.slow
 def test_fleet_on_dask_equals_local(project, tmp_path):
     """The per-machine fusion runs on Dask workers; the fleet's answer does not depend on the executor."""
     pytest.importorskip("dask.distributed")

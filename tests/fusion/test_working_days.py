@@ -15,6 +15,9 @@ from feedmix.params import MixerParams
 
 from .conftest import H
 
+#: every test reads the fused working days of the module's fixture (about 30 s)
+pytestmark = pytest.mark.slow
+
 #: Cases the fusion gets right; coupled_truth is fused with the wrong (paper) model and must be flagged instead.
 RIGHT = ("speed_drift", "speed_ramp", "auger_off_first_third", "load_step", "load_ramp", "two_way_declared_baseline")
 

@@ -61,6 +61,7 @@ def test_a_stage_reading_an_undeclared_key_fails():
     assert ConfigSlice(cfg, ("mixer",), "x").params is cfg.params  # a declared table comes whole
 
 
+@pytest.mark.slow
 def test_each_stage_runs_on_its_declared_slice_only(tmp_path):
     """The default run passes although every stage sees only what it declares (runner uses ConfigSlice)."""
     from feedmix.pipeline import run

@@ -46,6 +46,7 @@ def intact(out, strict=True):
     return lock
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.8, 2.0, 3.5, 5.0])
 def test_sigkill_leaves_previous_outputs_and_next_run_completes(project, delay):
     out = project / "run"

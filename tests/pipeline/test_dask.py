@@ -48,6 +48,7 @@ def local_run(tmp_path_factory, logs):
     return out
 
 
+@pytest.mark.slow
 def test_dask_equals_local(tmp_path, logs, local_run):
     from dask.distributed import LocalCluster
 
@@ -60,6 +61,7 @@ def test_dask_equals_local(tmp_path, logs, local_run):
         pd.testing.assert_frame_equal(a[name], b[name], obj=name)
 
 
+@pytest.mark.slow
 def test_killed_worker_run_completes_with_same_results(tmp_path, logs, local_run):
     from dask.distributed import LocalCluster
 

@@ -71,12 +71,14 @@ def test_frozen_definition_is_the_papers_study():
     assert all((REF / p).is_file() for p in d["sensors"]["logs"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["wear_summary.json", "gain_summary.json"])
 def test_summaries_equal_the_reference(default_run, name):
     ref = json.loads((REF / name).read_text())
     _close(ref, json.loads((default_run / name).read_text()), name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["slip", "wear", "tyres", "gain", "sensitivity", "reproduction"])
 def test_tables_equal_the_reference(default_run, name):
     ref = pd.read_parquet(REF / f"{name}.parquet")
@@ -90,6 +92,7 @@ def test_tables_equal_the_reference(default_run, name):
                                   rtol=RTOL)
 
 
+@pytest.mark.slow
 def test_series_equal_the_reference(default_run):
     import importlib.util
 

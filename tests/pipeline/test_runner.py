@@ -36,6 +36,7 @@ def test_cold_run_runs_every_stage_then_warm_run_skips_all(done):
         assert (out / name).is_file(), name
 
 
+@pytest.mark.slow
 def test_changed_parameter_reruns_only_dependent_stages(done):
     project, out, _ = done
     cfg = load_config(project / "pipelines" / "default.toml", [*SMALL, "wear.k_a=2e-4"])
@@ -64,6 +65,7 @@ def test_changed_input_file_and_missing_output_are_reasons(done):
     assert "missing output: datasets/gain" in reasons["gain"]
 
 
+@pytest.mark.slow
 def test_force_and_from(done):
     project, out, _ = done
     assert set(states(quick(project, out, force=True)).values()) == {"ran"}
@@ -142,6 +144,7 @@ def test_concurrent_run_is_refused(project):
             quick(project, out)
 
 
+@pytest.mark.slow
 def test_bundled_default_runs_outside_the_repository(tmp_path):
     # a folder without pipelines/: the copy shipped inside the package is used
     env = dict(os.environ)

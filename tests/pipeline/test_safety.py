@@ -106,6 +106,7 @@ KILLS = [("gain", signal.SIGKILL, 0.0), ("gain", signal.SIGKILL, 1.5), ("gain", 
          ("fuse", signal.SIGKILL, 0.0), ("fuse", signal.SIGKILL, 0.6), ("fuse", signal.SIGTERM, 0.3)]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not LINUX, reason="finds the run's processes in /proc")
 @pytest.mark.parametrize("stage, sig, delay", KILLS)
 def test_killed_run_leaves_no_process_and_next_run_completes(two_log_project, tmp_path, stage, sig, delay):
@@ -211,6 +212,7 @@ def test_run_lock_without_fcntl(tmp_path):
 
 # ------------------------------------------------------------------- only what feedmix wrote
 
+@pytest.mark.slow
 def test_user_files_in_output_folders_survive_runs(done):
     project, out, _ = done
     # the attack: an input log kept in DIR/ingest/, a user's figure and notes inside output folders
@@ -391,6 +393,7 @@ def test_outputs_honour_the_umask(tmp_path, umask):
     assert stat.S_IMODE(os.stat(tmp_path / "x.json").st_mode) == 0o666 & ~umask
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(os.name == "nt", reason="POSIX file modes")
 def test_run_outputs_are_readable_by_the_group(project):
     old = os.umask(0o002)  # a shared folder
@@ -564,6 +567,7 @@ def test_report_command_replaces_only_its_own_figures(done):
     assert {name: what for name, what, _ in quick(project, out).stages}["report"] == "up to date"
 
 
+@pytest.mark.slow
 def test_report_refuses_a_folder_mixing_definitions(done):
     """A run killed after some stages of a changed definition left wear at the new k_a, gain at the old."""
     project, out, _ = done
@@ -620,6 +624,7 @@ def test_status_exit_code_and_missing_sensors(done):
         assert code == 2 and lines == [f"feedmix: error: --sensors {project / 'missing.csv'}: file not found"]
 
 
+@pytest.mark.slow
 def test_run_folder_definition_reproduces_the_run(project, tmp_path, monkeypatch):
     """config.toml was a copy of the variant: base not merged, its relative paths broken from the run folder."""
     sub = project / "pipelines" / "variants"

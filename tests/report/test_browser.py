@@ -17,7 +17,7 @@ from feedmix.pipeline.runner import build_report
 
 from .browser import CHROMIUM, inspect_page, needs_chromium
 
-pytestmark = needs_chromium
+pytestmark = [needs_chromium, pytest.mark.slow]  # a headless browser and a built report: 40 s
 
 
 @pytest.fixture(scope="module")
