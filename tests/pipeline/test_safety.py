@@ -279,6 +279,7 @@ def test_run_folder_below_a_file_or_in_proc_is_one_line(tmp_path, out_of):
 
 # ------------------------------------------------------------------------------------ links
 
+@pytest.mark.slow
 @pytest.mark.parametrize("link", ["datasets", "figures", "datasets/gain", ".feedmix/tmp"])
 def test_links_in_the_run_folder_are_not_followed(done, tmp_path, link):
     project, out, _ = done
@@ -408,6 +409,7 @@ def test_run_outputs_are_readable_by_the_group(project):
     assert set(modes.values()) == {0o664}, modes
 
 
+@pytest.mark.slow
 def test_long_names_get_a_short_temporary_name(project, tmp_path):
     name = "l" * 240 + ".csv"  # 244 characters: the old '.NAME.XXXXXXXX.tmp' exceeded 255
     with atomic_path(tmp_path / name) as tmp:
@@ -581,6 +583,7 @@ def test_report_refuses_a_folder_mixing_definitions(done):
     assert code == 0, lines
 
 
+@pytest.mark.slow
 def test_dropped_logs_leave_no_outputs_behind(done):
     project, out, _ = done
     assert (out / "datasets" / "logs").is_dir() and LockFile(out).get("fuse")

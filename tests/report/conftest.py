@@ -1,7 +1,10 @@
 """Small run folders for the report's tests, written by the pipeline itself (one layout: the catalog's).
 
 Sizes are cut down so the folders build in seconds: Monte Carlo n = 50 (20 without logs),
-4 s windows on each phase; the default definition's synthetic field log is fused.
+4 s windows on each phase; the default definition's synthetic field log is fused.  The gain map,
+the fusion and the whole report are what these tests read, so the folders keep them; a test that
+reads a folder is marked ``slow`` (building one costs about 40 s of CPU, more than the fast subset
+``pytest -m "not slow"`` can spend on it).
 """
 
 from __future__ import annotations

@@ -24,6 +24,7 @@ def test_the_report_reads_what_the_section_formats():
     assert set(READS) <= set(REPORT_READS)
 
 
+@pytest.mark.slow
 def test_section_shows_each_law_and_margin_as_stored(run_folder):
     run = read_run(run_folder)
     sec = contact_section(run, _Figures())
@@ -52,6 +53,7 @@ def test_section_shows_each_law_and_margin_as_stored(run_folder):
     assert f"{summary['map_points']} × {summary['map_points']} days" in figure.caption
 
 
+@pytest.mark.slow
 def test_section_formats_what_it_is_given(run_folder):
     """Change a stored number and the section shows the change: it reads, it does not recompute."""
     run = read_run(run_folder)
@@ -66,6 +68,7 @@ def test_section_formats_what_it_is_given(run_folder):
     assert any("phase 'x' integrated from rest" in w for w in warnings)
 
 
+@pytest.mark.slow
 def test_section_says_when_the_outputs_are_missing(run_folder):
     run = read_run(run_folder)
     run.contact = {}
@@ -94,6 +97,7 @@ def page(run_folder, tmp_path_factory):
     return out / "report.html"
 
 
+@pytest.mark.slow
 @needs_chromium
 @pytest.mark.parametrize("width", [1280, 390])
 def test_section_on_a_desktop_and_a_phone(page, width):

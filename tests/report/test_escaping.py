@@ -66,6 +66,7 @@ def pages(run_folder, tmp_path_factory):
     return hostile_run(run_folder, tmp_path_factory.mktemp("hostile"))
 
 
+@pytest.mark.slow
 def test_html_has_only_feedmix_elements_and_attributes(pages):
     page = Elements(pages[0])
     metas = [a for t, a in page.tags if t == "meta"]
@@ -109,6 +110,7 @@ def links(prose: str) -> list[tuple[str, str]]:
     return re.findall(r"(?<!\\)(!?)\[(?:[^\]\\]|\\.)*\]\(([^)]*)\)", prose)
 
 
+@pytest.mark.slow
 def test_markdown_has_only_feedmix_headings_links_and_images(pages):
     page, md = Elements(pages[0]), pages[1]
     prose, code = fenced(md)

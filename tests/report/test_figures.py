@@ -43,6 +43,7 @@ def monkeypatch_module():
     mp.undo()
 
 
+@pytest.mark.slow
 def test_every_png_has_a_title(report_figures):
     assert len(report_figures) == 11  # 6 study figures, the gain map, 4 for the field log
     titles = [f["title"] for f in report_figures]
@@ -51,6 +52,7 @@ def test_every_png_has_a_title(report_figures):
     assert sum("field_log_synthetic" in t for t in titles) == 4  # the field-log figures name their log
 
 
+@pytest.mark.slow
 def test_no_markers_on_curves(report_figures):
     """A marker on a dense curve reads as a measured point: curves carry none, points carry no line."""
     for f in report_figures:

@@ -56,6 +56,7 @@ def _outline(path) -> _Outline:
     return p
 
 
+@pytest.mark.slow
 def test_every_table_in_a_scrolling_box(page):
     o = _outline(page)
     assert len(o.tables) >= 10  # the headline and the run's tables: the check is not vacuous
@@ -64,6 +65,7 @@ def test_every_table_in_a_scrolling_box(page):
     assert "div.scroll{overflow-x:auto;" in css
 
 
+@pytest.mark.slow
 def test_headline_before_contents(page):
     """In the DOM (so in every browser, without CSS, in a screen reader) the headline precedes the contents."""
     marks = _outline(page).landmarks
@@ -94,6 +96,7 @@ class _Cells(HTMLParser):
             self.cells[-1] += data
 
 
+@pytest.mark.slow
 def test_cells_read_as_text_not_as_python(page):
     """No cell shows a raw dict or list (``{'delimiter': 'comma', ...}``) or a JSON object."""
     p = _Cells()
@@ -149,6 +152,7 @@ def _measure(path, width: int, height: int) -> dict:
     return json.loads(res["result"]["value"])
 
 
+@pytest.mark.slow
 @needs_chromium
 def test_phone_page_never_wider_than_the_screen(page):
     m = _measure(page, 390, 844)
@@ -163,6 +167,7 @@ def test_phone_page_never_wider_than_the_screen(page):
     assert any(box["scroll"] > box["client"] for box in m["boxes"])
 
 
+@pytest.mark.slow
 @needs_chromium
 def test_desktop_tables_fit_their_column(page):
     m = _measure(page, 1280, 900)

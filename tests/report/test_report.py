@@ -27,6 +27,7 @@ def report(run_folder, tmp_path_factory):
     return out, paths
 
 
+@pytest.mark.slow
 def test_outputs_written(report):
     out, paths = report
     assert (out / "report.html").is_file() and (out / "report.md").is_file()
@@ -36,12 +37,14 @@ def test_outputs_written(report):
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in (out / "figures").glob("*.png"))
 
 
+@pytest.mark.slow
 def test_sections_in_order(report):
     html = (report[0] / "report.html").read_text()
     pos = [html.index(f'<section id="{a}">') for a in SECTION_ORDER]
     assert pos == sorted(pos)
 
 
+@pytest.mark.slow
 def test_html_self_contained(report):
     html = (report[0] / "report.html").read_text()
     # nothing that a browser would fetch: no external src/href, no script, a CSP that forbids requests
@@ -51,6 +54,7 @@ def test_html_self_contained(report):
     assert html.count('src="data:image/png;base64,') == 11
 
 
+@pytest.mark.slow
 def test_headline_numbers_match_the_run(report, run_folder):
     gs = json.loads((run_folder / "gain_summary.json").read_text())
     ws = json.loads((run_folder / "wear_summary.json").read_text())
@@ -63,6 +67,7 @@ def test_headline_numbers_match_the_run(report, run_folder):
     assert md.index(f"median {pct(gs['median'])}") < md.index("## Assumptions")
 
 
+@pytest.mark.slow
 def test_markdown_and_html_share_tables(report):
     md = (report[0] / "report.md").read_text()
     html = (report[0] / "report.html").read_text()
@@ -74,6 +79,7 @@ def test_markdown_and_html_share_tables(report):
         assert f"](figures/{name}.png)" in md
 
 
+@pytest.mark.slow
 def test_assumptions_flag_every_assumed_parameter(report):
     md = (report[0] / "report.md").read_text()
     rows = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
@@ -81,6 +87,7 @@ def test_assumptions_flag_every_assumed_parameter(report):
     assert "assumed" not in rows["C2"].split("|")[6]  # the paper's value: its 'assumed' cell is empty
 
 
+@pytest.mark.slow
 def test_reproduction_and_equation_notes(report, run_folder):
     md = (report[0] / "report.md").read_text()
     repro = pd.read_parquet(run_folder / "datasets" / "reproduction")
@@ -90,6 +97,7 @@ def test_reproduction_and_equation_notes(report, run_folder):
         assert phrase in md
 
 
+@pytest.mark.slow
 def test_field_log_section(report, run_folder):
     md = (report[0] / "report.md").read_text()
     ing = json.loads((run_folder / "ingest" / "field_log_synthetic.ingest.json").read_text())
@@ -100,6 +108,7 @@ def test_field_log_section(report, run_folder):
     assert "No model calibration was run" in md
 
 
+@pytest.mark.slow
 def test_provenance(report, run_folder):
     md = (report[0] / "report.md").read_text()
     for pkg in ("numpy", "scipy", "pandas", "pyarrow", "filterpy", "matplotlib"):
@@ -112,6 +121,7 @@ def test_provenance(report, run_folder):
     assert "overrides study.monte_carlo_samples=50, study.timeseries_seconds=4.0" in md
 
 
+@pytest.mark.slow
 def test_without_field_logs(run_folder_nologs, tmp_path):
     build_report(run_folder_nologs, tmp_path)
     md = (tmp_path / "report.md").read_text()
@@ -119,6 +129,7 @@ def test_without_field_logs(run_folder_nologs, tmp_path):
     assert len(list((tmp_path / "figures").glob("*.png"))) == 7  # six, and the gain map of the contact laws
 
 
+@pytest.mark.slow
 def test_in_place_rebuild_removes_stale_figures(run_folder, tmp_path):
     run = shutil.copytree(run_folder, tmp_path / "run")
     (run / "figures").mkdir(exist_ok=True)
@@ -134,6 +145,7 @@ def test_missing_inputs(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_cli(run_folder, tmp_path):
     run = shutil.copytree(run_folder, tmp_path / "run")
     res = CliRunner().invoke(main, ["report", "--out", str(run)])
@@ -148,6 +160,7 @@ def test_cli_missing_run(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("feedmix: error:") and "no such run folder" in lines[0]
 
 
+@pytest.mark.slow
 def test_figures_are_labelled(run_folder):
     """Every axes of every figure has x and y labels with units, and every figure a legend."""
     assert matplotlib.get_backend().lower() == "agg"
@@ -165,6 +178,7 @@ def test_figures_are_labelled(run_folder):
         assert "[" in axes[-1].get_xlabel() or "[" in axes[-1].get_ylabel()
 
 
+@pytest.mark.slow
 def test_figures_do_not_modify_inputs(run_folder):
     wear = pd.read_parquet(run_folder / "datasets" / "wear")
     before = wear.copy()
@@ -177,6 +191,7 @@ def test_unit_text():
     assert figures.unit_text("1") == "-"
 
 
+@pytest.mark.slow
 def test_every_summary_the_pipeline_writes_is_declared(run_folder):
     """The summaries are an interface: each key written is in feedmix.outputs (docs/outputs.md), none missing."""
     from feedmix.outputs import check
