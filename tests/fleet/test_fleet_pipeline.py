@@ -9,6 +9,9 @@ from click.testing import CliRunner
 
 from feedmix.cli import main
 
+#: every test runs the pipeline on the module's 4-machine twin, whose writing alone takes 10 s
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["-S", "study.monte_carlo_samples=8", "-S", "study.timeseries_seconds=2.0", "-S", "fleet.samples=400"]
 
@@ -34,7 +37,6 @@ def cli(*args):
     return res.exit_code, res.output
 
 
-@pytest.mark.slow
 def test_fleet_example_runs_end_to_end(project, tmp_path):
     out = tmp_path / "run"
     code, text = cli("pipeline", "run", "--config", project / "pipelines" / "fleet-example.toml", "--out", out,
@@ -98,7 +100,6 @@ def test_bad_definition_refused(project, tmp_path, sets, words):
     assert code == 2 and words in msg, msg
 
 
-@pytest.mark.slow
 def test_fleet_on_dask_equals_local(project, tmp_path):
     """The per-machine fusion runs on Dask workers; the fleet's answer does not depend on the executor."""
     pytest.importorskip("dask.distributed")

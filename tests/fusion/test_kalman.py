@@ -76,6 +76,7 @@ def test_nan_never_enters_the_state(setup):
     assert out.std_smooth[250, ss.IX["x2"]] > out.std_smooth[1000, ss.IX["x2"]]
 
 
+@pytest.mark.slow
 def test_steady_state_is_used_on_long_logs(params_module):
     # 30 min without dropouts: the gain freezes once converged, and agrees with the full recursion
     from feedmix.fusion.synthetic import AccelNoise
@@ -97,6 +98,7 @@ def test_steady_state_is_used_on_long_logs(params_module):
 
 
 
+@pytest.mark.slow
 def test_long_passes_switch_onto_the_precomputed_steady_state(params_module, monkeypatch):
     # A single-model pass of at least smoothing.LONG_PASS samples switches onto the precomputed steady state
     # at GAP_TOL instead of converging by successive differences to STEADY_TOL (which the test above ties to
@@ -170,6 +172,7 @@ def _compare(a, b):
             "innov": float(np.nanmax(np.abs(a.innov - b.innov))), "loglik": abs(a.loglik - b.loglik)}
 
 
+@pytest.mark.slow
 def test_gap_cache_replays_gaps_of_equal_length_and_model_and_equals_the_full_recursion():
     F, Q, H, R = _oscillator_bank()
     N = 40_000
@@ -211,6 +214,7 @@ def test_gap_cache_replays_gaps_of_equal_length_and_model_and_equals_the_full_re
             assert e["std"] < 10 * tol_known and e["x"] < 10 * tol_known
 
 
+@pytest.mark.slow
 def test_gap_cache_on_an_hour_of_mixer_log_equals_the_uncached_pass(params_module):
     # 1 h at 100 Hz, gaps of 1 s, 1 s, 0.37 s, 1 s, 0.37 s ten minutes apart (the smoother re-converges in about
     # 6 min): two entries, three gaps replayed
@@ -277,14 +281,24 @@ def test_the_smoother_gain_fallback_equals_a_dense_solve():
 
 
 def test_discretisation_is_scipys_matrix_exponential():
-    """F = expm(A dt) and Van Loan's Q = int expm(A s) Qc expm(A s)' ds (quadrature of 2000 steps, 1e-6)."""
+    """F = expm(A dt) and Van Loan's Q from scipy's expm of the whole step (no halving and doubling), to 1e-10.
+
+    The step's |A| dt is about 3: the code halves it twice, takes its own Pade exponential and doubles
+    back; scipy's expm of the full block is the reference (both backward stable, condition about 1e1).
+    """
     from scipy.linalg import expm
 
     rng = np.random.default_rng(4)
-    A = rng.normal(size=(5, 5)) * 30.0          # stiff enough to need scaling and the doublings
-    Qc = np.diag(rng.uniform(0.1, 1.0, 5))
-    F, Q = ss.discretise(A, Qc, 0.01)
-    assert F == pytest.approx(expm(A * 0.01), rel=1e-12, abs=1e-12 * np.max(np.abs(F)))
-    s = (np.arange(2000) + 0.5) * 0.01 / 2000   # midpoint rule, error O(h^2) ~ 1e-7 relative
-    want = sum(expm(A * t) @ Qc @ expm(A * t).T for t in s) * 0.01 / 2000
-    assert Q == pytest.approx(want, rel=1e-6, abs=1e-6 * np.max(np.abs(want)))
+    n, dt = 5, 0.01
+    A = rng.normal(size=(n, n)) * 30.0          # stiff enough to need the scaling and the doublings
+    Qc = np.diag(rng.uniform(0.1, 1.0, n))
+    F, Q = ss.discretise(A, Qc, dt)
+    M = np.block([[-A, Qc], [np.zeros((n, n)), A.T]]) * dt
+    E = expm(M)
+    F_ref = E[n:, n:].T
+    Q_ref = F_ref @ E[:n, n:]
+    assert F == pytest.approx(expm(A * dt), rel=1e-10, abs=1e-10 * np.max(np.abs(F)))
+    assert F == pytest.approx(F_ref, rel=1e-10, abs=1e-10 * np.max(np.abs(F)))
+    assert Q == pytest.approx(0.5 * (Q_ref + Q_ref.T), rel=1e-10, abs=1e-10 * np.max(np.abs(Q)))
+    B = rng.normal(size=(6, 6)) * 4.0           # norm about 20: the exponential's own squarings (s = 2)
+    assert ss._expm(B, ss._PADE13) == pytest.approx(expm(B), rel=1e-10, abs=1e-10 * np.max(np.abs(expm(B))))

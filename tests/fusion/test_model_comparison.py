@@ -54,6 +54,7 @@ def test_identification_says_why_a_fit_is_not_identified():
     assert not ok and np.all(np.isinf(sd)) and any("not curved" in r for r in reasons)
 
 
+@pytest.mark.slow
 def test_calibration_not_identified_is_not_applied(case, tmp_path):
     # On the simulator's logs the fit of C2 and f runs to a search bound (one accelerometer at one forcing
     # frequency fixes the hopper's response there, not C2 and f separately): it must not be used.

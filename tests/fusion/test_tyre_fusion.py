@@ -11,6 +11,9 @@ from feedmix.params import MixerParams
 
 from .conftest import H
 
+#: every test fuses a tyre-law log (about 5 s each)
+pytestmark = pytest.mark.slow
+
 #: A standing mixer (the tyre law's stuck patch holds at V = 0).
 STANDING = MixerParams().replace(V=0.0)
 
