@@ -16,6 +16,7 @@ def fused(design_log, params):
     return design, fuse(log, params, design, FusionSettings(sensor_height=H)), truth
 
 
+@pytest.mark.slow
 def test_slip_energy_within_5_percent(fused):
     # the requirement is 5 %; the statistically linearised filter reaches about 0.2 %
     design, res, truth = fused

@@ -176,6 +176,7 @@ def descriptors_on(inode: int) -> int:
     return n
 
 
+@pytest.mark.slow
 def test_run_lock_without_fcntl(tmp_path):
     """Windows has no fcntl: the lock falls back to msvcrt.locking (here a stand-in built on lockf)."""
     script = textwrap.dedent(f"""
