@@ -554,6 +554,7 @@ def test_commands_writing_into_a_run_folder_take_the_lock(done, tmp_path):
     assert not (tmp_path / "plain" / ".feedmix").exists()
 
 
+@pytest.mark.slow
 def test_report_command_replaces_only_its_own_figures(done):
     project, out, _ = done
     (out / "figures" / "my_plot.png").write_bytes(b"\x89PNG mine")
@@ -733,6 +734,7 @@ def test_override_errors_are_blamed_on_the_override(project):
     assert code == 2 and lines == [f"feedmix: error: {bad}: study.seed = -1 must be >= 0 (a NumPy random seed)"]
 
 
+@pytest.mark.slow
 def test_ingest_and_fuse_replace_only_their_own_files(project, tmp_path):
     """`feedmix ingest/fuse --out DIR` replaced a user's file of the output's name; now they refuse, writing nothing."""
     csv = project / "data" / "field_log_synthetic.csv"
