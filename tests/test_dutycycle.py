@@ -60,6 +60,7 @@ def test_load_cycle_from_file_names_file(tmp_path):
         load_cycle(f)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("design", ["baseline", "two-way"])
 def test_fast_day_agrees_with_full_transient_day(cycle, design):
     p = MixerParams()

@@ -89,6 +89,7 @@ def test_the_scan_covers_the_product():
     assert "tests/test_no_outside_refs.py" not in files
 
 
+@pytest.mark.slow
 def test_no_product_file_names_a_file_outside_the_repository():
     hits = []
     for path in product_files():
