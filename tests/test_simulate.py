@@ -20,6 +20,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("design, model, contact, duration", CASES)
 def test_against_tight_reference(design, model, contact, duration):
     p = MixerParams()

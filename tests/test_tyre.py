@@ -233,6 +233,7 @@ def test_coupled_model_has_a_finite_resonance_with_the_tyres():
     assert np.all(np.isfinite(demand)) and max(demand) < 1e7
 
 
+@pytest.mark.slow
 def test_coupled_monte_carlo_on_the_tyre_law_has_no_failed_sample():
     cfg = load_config("pipelines/default.toml")
     mc = Study(cfg.params, cfg.wear, cfg.cycle, model="coupled", contact="tyre").monte_carlo(24, 7, jobs=2)
