@@ -33,6 +33,7 @@ Pipeline and edges (the only code that touches storage)
     :mod:`feedmix.datasets`             Parquet with units and provenance, atomic writes
     :mod:`feedmix.report`               formats a run's results as HTML, Markdown, PNG
     :mod:`feedmix.cli`                  the ``feedmix`` command
+    :mod:`feedmix.compiled`             whether numba's cache holds the kernels (a first run says it compiles)
 """
 
 __version__ = "0.1.0"
