@@ -1,6 +1,7 @@
 """The auger speed track across gaps in the log (feedmix.fusion.speed)."""
 
 import numpy as np
+import pytest
 
 from feedmix.fusion import FusionSettings, fuse
 from feedmix.fusion.inputs import prepare
@@ -38,6 +39,7 @@ def test_gaps_neither_move_the_speed_track_nor_cut_load_segments():
     assert np.max(np.abs(env[19_000:41_300] - 1.0)) < 0.01
 
 
+@pytest.mark.slow
 def test_unbalance_does_not_ring_at_the_log_ends():
     # Within half an envelope window (4 s) of the log's ends the window runs off the log and the envelope fell
     # towards half its value; read as a load change it raised the unbalance random walk, and the fused amplitude

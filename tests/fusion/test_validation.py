@@ -25,12 +25,14 @@ def test_slip_energy_within_5_percent(fused):
     np.testing.assert_allclose(est, truth["slip_energy"], rtol=0.05)
 
 
+@pytest.mark.slow
 def test_unbalance_amplitude_within_5_percent(fused):
     design, res, truth = fused
     assert res.summary["unbalance_force_N"]["mean"] == pytest.approx(truth["unbalance_force"], rel=0.05)
     assert res.summary["unbalance_mR_kg_m"]["estimate"] == pytest.approx(truth["mR"], rel=0.05)
 
 
+@pytest.mark.slow
 def test_nis_fraction_about_95_percent(fused):
     # the simulator's data are not exactly linear-Gaussian (sine law, sin(phi)); 0.93-0.97 is "about 95 %"
     design, res, truth = fused
@@ -40,6 +42,7 @@ def test_nis_fraction_about_95_percent(fused):
     assert not d["diverged"]
 
 
+@pytest.mark.slow
 def test_auger_speed_from_spectrum(fused, params):
     # no omega channel: the tracked spectral peak, not the undamped angular mode at 19.4 rad/s
     design, res, truth = fused
@@ -47,6 +50,7 @@ def test_auger_speed_from_spectrum(fused, params):
     assert res.summary["omega"]["value_rad_s"] == pytest.approx(params.omega, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_noise_level_from_spectrum_floor(fused):
     from feedmix.fusion.synthetic import AccelNoise
 
@@ -56,6 +60,7 @@ def test_noise_level_from_spectrum_floor(fused):
     assert res.summary["measurement_noise_std"]["acc_lat"] == pytest.approx(true_sd, rel=0.05)
 
 
+@pytest.mark.slow
 def test_states_track_truth_within_their_uncertainty(fused):
     design, res, truth = fused
     st = truth["states"]
