@@ -153,3 +153,20 @@ def test_bundled_default_runs_outside_the_repository(tmp_path):
     res = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "reports" / "default" / "report.html").is_file()
+
+
+def test_a_first_run_says_once_that_it_compiles(project, monkeypatch):
+    """An empty numba cache (as right after ``pip install``): one note before the first computing stage."""
+    import io
+
+    from feedmix.compiled import FIRST_RUN_NOTE
+    from feedmix.pipeline import runner
+    from feedmix.terminal import Echo
+
+    monkeypatch.setattr(runner, "kernels_cached", lambda: False)
+    out = io.StringIO()
+    run(project / "pipelines" / "default.toml", project / "run", SMALL, jobs=1, echo=Echo(0, out),
+        only=("simulate", "ingest"))
+    lines = out.getvalue().splitlines()
+    assert lines.count(FIRST_RUN_NOTE) == 1
+    assert lines.index(FIRST_RUN_NOTE) < next(i for i, line in enumerate(lines) if "simulate ..." in line)
