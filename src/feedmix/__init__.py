@@ -34,6 +34,7 @@ Pipeline and edges (the only code that touches storage)
     :mod:`feedmix.datasets`             Parquet with units and provenance, atomic writes
     :mod:`feedmix.report`               formats a run's results as HTML, Markdown, PNG
     :mod:`feedmix.export`               a run's tables for a spreadsheet, two runs side by side
+    :mod:`feedmix.compiled`             whether numba's cache holds the kernels (a first run says it compiles)
     :mod:`feedmix.cli`                  the ``feedmix`` command (also ``python -m feedmix``)
 
 Messages go to the :mod:`logging` logger ``feedmix`` (warnings at WARNING, progress lines at

@@ -9,6 +9,9 @@ from click.testing import CliRunner
 
 from feedmix.cli import main
 
+#: every test runs the pipeline on the module's 4-machine twin, whose writing alone takes 10 s
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["-S", "study.monte_carlo_samples=8", "-S", "study.timeseries_seconds=2.0", "-S", "fleet.samples=400"]
 

@@ -76,6 +76,7 @@ def test_nan_never_enters_the_state(setup):
     assert out.std_smooth[250, ss.IX["x2"]] > out.std_smooth[1000, ss.IX["x2"]]
 
 
+@pytest.mark.slow
 def test_steady_state_is_used_on_long_logs(params_module):
     # 30 min without dropouts: the gain freezes once converged, and agrees with the full recursion
     from feedmix.fusion.synthetic import AccelNoise
@@ -97,6 +98,7 @@ def test_steady_state_is_used_on_long_logs(params_module):
 
 
 
+@pytest.mark.slow
 def test_long_passes_switch_onto_the_precomputed_steady_state(params_module, monkeypatch):
     # A single-model pass of at least smoothing.LONG_PASS samples switches onto the precomputed steady state
     # at GAP_TOL instead of converging by successive differences to STEADY_TOL (which the test above ties to
@@ -170,6 +172,7 @@ def _compare(a, b):
             "innov": float(np.nanmax(np.abs(a.innov - b.innov))), "loglik": abs(a.loglik - b.loglik)}
 
 
+@pytest.mark.slow
 def test_gap_cache_replays_gaps_of_equal_length_and_model_and_equals_the_full_recursion():
     F, Q, H, R = _oscillator_bank()
     N = 40_000
@@ -211,6 +214,7 @@ def test_gap_cache_replays_gaps_of_equal_length_and_model_and_equals_the_full_re
             assert e["std"] < 10 * tol_known and e["x"] < 10 * tol_known
 
 
+@pytest.mark.slow
 def test_gap_cache_on_an_hour_of_mixer_log_equals_the_uncached_pass(params_module):
     # 1 h at 100 Hz, gaps of 1 s, 1 s, 0.37 s, 1 s, 0.37 s ten minutes apart (the smoother re-converges in about
     # 6 min): two entries, three gaps replayed
@@ -235,3 +239,66 @@ def test_gap_cache_on_an_hour_of_mixer_log_equals_the_uncached_pass(params_modul
     # 1e-8 in the normalised innovations, 2e-8 in the log-likelihood)
     assert d["std"] < GAP_TOL and d["pairs"] < GAP_TOL and d["fcov"] < GAP_TOL
     assert d["x"] < 1e-2 * GAP_TOL and d["innov"] < 1e-1 * GAP_TOL and d["loglik"] < 5 * GAP_TOL
+
+
+def _random_model(seed, n=6, m=2):
+    """A stable, well-observed random model (seeded): F with spectral radius 0.95, Q and R positive."""
+    rng = np.random.default_rng(seed)
+    F = rng.normal(size=(n, n))
+    F *= 0.95 / np.max(np.abs(np.linalg.eigvals(F)))
+    A = rng.normal(size=(n, n))
+    return F, A @ A.T + 0.1 * np.eye(n), rng.normal(size=(m, n)), rng.uniform(0.5, 2.0, m)
+
+
+def test_steady_state_solves_the_riccati_and_stein_equations():
+    """The numpy doublings against scipy's DARE solver and their own equations.
+
+    1e-10 relative: both are backward-stable solutions of equations of condition about 1e2 here.
+    """
+    from scipy.linalg import solve_discrete_are
+
+    F, Q, H, R = _random_model(1)
+    P, Pp, K, S, G, Ps = kalman.steady_state(F, Q, H, R)
+    # filterpy's convention: Pp is the predicted covariance, the DARE of the dual (F', H')
+    assert Pp == pytest.approx(solve_discrete_are(F.T, H.T, Q, np.diag(R)), rel=1e-10, abs=1e-10)
+    Kf = Pp @ H.T @ np.linalg.inv(H @ Pp @ H.T + np.diag(R))
+    assert P == pytest.approx(Pp - Kf @ H @ Pp, rel=1e-10, abs=1e-10)    # the sequential updates = the joint one
+    assert G == pytest.approx(P @ F.T @ np.linalg.inv(Pp), rel=1e-10, abs=1e-10)
+    assert Ps - G @ Ps @ G.T == pytest.approx(P - G @ Pp @ G.T, rel=1e-10, abs=1e-10)
+
+
+def test_the_smoother_gain_fallback_equals_a_dense_solve():
+    """The loop LU of a Pp that is not positive definite: G = Pf F' Pp^-1 to 1e-10 (condition about 1e2)."""
+    F, Q, _, _ = _random_model(2)
+    rng = np.random.default_rng(3)
+    Pp = Q - 0.5 * np.trace(Q) / len(Q) * np.eye(len(Q))   # symmetric, indefinite: the Cholesky fails
+    assert np.min(np.linalg.eigvalsh(Pp)) < 0
+    Pf = rng.normal(size=Pp.shape)
+    Pf = Pf @ Pf.T                                      # a filtered covariance: symmetric
+    want = Pf @ F.T @ np.linalg.inv(Pp)
+    assert kalman._scaled_gain(Pf, F, Pp) == pytest.approx(want, rel=1e-10, abs=1e-10 * np.max(np.abs(want)))
+    assert kalman._scaled_gain_lu(Pf, F, Pp) == pytest.approx(want, rel=1e-10, abs=1e-10 * np.max(np.abs(want)))
+
+
+def test_discretisation_is_scipys_matrix_exponential():
+    """F = expm(A dt) and Van Loan's Q from scipy's expm of the whole step (no halving and doubling), to 1e-10.
+
+    The step's |A| dt is about 3: the code halves it twice, takes its own Pade exponential and doubles
+    back; scipy's expm of the full block is the reference (both backward stable, condition about 1e1).
+    """
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(4)
+    n, dt = 5, 0.01
+    A = rng.normal(size=(n, n)) * 30.0          # stiff enough to need the scaling and the doublings
+    Qc = np.diag(rng.uniform(0.1, 1.0, n))
+    F, Q = ss.discretise(A, Qc, dt)
+    M = np.block([[-A, Qc], [np.zeros((n, n)), A.T]]) * dt
+    E = expm(M)
+    F_ref = E[n:, n:].T
+    Q_ref = F_ref @ E[:n, n:]
+    assert F == pytest.approx(expm(A * dt), rel=1e-10, abs=1e-10 * np.max(np.abs(F)))
+    assert F == pytest.approx(F_ref, rel=1e-10, abs=1e-10 * np.max(np.abs(F)))
+    assert Q == pytest.approx(0.5 * (Q_ref + Q_ref.T), rel=1e-10, abs=1e-10 * np.max(np.abs(Q)))
+    B = rng.normal(size=(6, 6)) * 4.0           # norm about 20: the exponential's own squarings (s = 2)
+    assert ss._expm(B, ss._PADE13) == pytest.approx(expm(B), rel=1e-10, abs=1e-10 * np.max(np.abs(expm(B))))

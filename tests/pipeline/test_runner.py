@@ -16,11 +16,7 @@ from feedmix.pipeline import plan, run
 from feedmix.pipeline.store import LockFile, RunBusyError, RunLock, hash_path
 from feedmix.config import load_config
 
-from .conftest import SMALL
-
-
-def quick(project, out, *sets, **kw):
-    return run(project / "pipelines" / "default.toml", out, [*SMALL, *sets], jobs=1, verbosity=-1, **kw)
+from .conftest import SMALL, quick
 
 
 def states(result):
@@ -28,13 +24,6 @@ def states(result):
     out = {name: what for name, what, _ in result.stages}
     assert out.pop("fleet_fuse") == "skipped" and out.pop("fleet") == "skipped"
     return out
-
-
-@pytest.fixture
-def done(project):
-    out = project / "run"
-    first = quick(project, out)
-    return project, out, first
 
 
 def test_cold_run_runs_every_stage_then_warm_run_skips_all(done):
@@ -47,6 +36,7 @@ def test_cold_run_runs_every_stage_then_warm_run_skips_all(done):
         assert (out / name).is_file(), name
 
 
+@pytest.mark.slow
 def test_changed_parameter_reruns_only_dependent_stages(done):
     project, out, _ = done
     cfg = load_config(project / "pipelines" / "default.toml", [*SMALL, "wear.k_a=2e-4"])
@@ -75,6 +65,7 @@ def test_changed_input_file_and_missing_output_are_reasons(done):
     assert "missing output: datasets/gain" in reasons["gain"]
 
 
+@pytest.mark.slow
 def test_force_and_from(done):
     project, out, _ = done
     assert set(states(quick(project, out, force=True)).values()) == {"ran"}
@@ -153,6 +144,7 @@ def test_concurrent_run_is_refused(project):
             quick(project, out)
 
 
+@pytest.mark.slow
 def test_bundled_default_runs_outside_the_repository(tmp_path):
     # a folder without pipelines/: the copy shipped inside the package is used
     env = dict(os.environ)
@@ -161,3 +153,20 @@ def test_bundled_default_runs_outside_the_repository(tmp_path):
     res = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "reports" / "default" / "report.html").is_file()
+
+
+def test_a_first_run_says_once_that_it_compiles(project, monkeypatch):
+    """An empty numba cache (as right after ``pip install``): one note before the first computing stage."""
+    import io
+
+    from feedmix.compiled import FIRST_RUN_NOTE
+    from feedmix.pipeline import runner
+    from feedmix.terminal import Echo
+
+    monkeypatch.setattr(runner, "kernels_cached", lambda: False)
+    out = io.StringIO()
+    run(project / "pipelines" / "default.toml", project / "run", SMALL, jobs=1, echo=Echo(0, out),
+        only=("simulate", "ingest"))
+    lines = out.getvalue().splitlines()
+    assert lines.count(FIRST_RUN_NOTE) == 1
+    assert lines.index(FIRST_RUN_NOTE) < next(i for i, line in enumerate(lines) if "simulate ..." in line)

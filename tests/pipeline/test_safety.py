@@ -34,14 +34,10 @@ from feedmix.pipeline.runner import definition_conflicts
 from feedmix.pipeline.stages import STAGE_NAMES
 from feedmix.pipeline.store import LockFile, Manifest, RunFolderError, RunLock, commit, hash_path, recover
 
-from .conftest import ROOT, SMALL
+from .conftest import ROOT, SMALL, quick
 from .test_crash import intact
 
 LINUX = sys.platform.startswith("linux")
-
-
-def quick(project, out, *sets, **kw):
-    return run(project / "pipelines" / "default.toml", out, [*SMALL, *sets], jobs=1, verbosity=-1, **kw)
 
 
 def cli(*args):
@@ -110,6 +106,7 @@ KILLS = [("gain", signal.SIGKILL, 0.0), ("gain", signal.SIGKILL, 1.5), ("gain", 
          ("fuse", signal.SIGKILL, 0.0), ("fuse", signal.SIGKILL, 0.6), ("fuse", signal.SIGTERM, 0.3)]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not LINUX, reason="finds the run's processes in /proc")
 @pytest.mark.parametrize("stage, sig, delay", KILLS)
 def test_killed_run_leaves_no_process_and_next_run_completes(two_log_project, tmp_path, stage, sig, delay):
@@ -179,6 +176,7 @@ def descriptors_on(inode: int) -> int:
     return n
 
 
+@pytest.mark.slow
 def test_run_lock_without_fcntl(tmp_path):
     """Windows has no fcntl: the lock falls back to msvcrt.locking (here a stand-in built on lockf)."""
     script = textwrap.dedent(f"""
@@ -215,15 +213,9 @@ def test_run_lock_without_fcntl(tmp_path):
 
 # ------------------------------------------------------------------- only what feedmix wrote
 
-@pytest.fixture
-def done(project):
-    out = project / "run"
-    quick(project, out)
-    return project, out
-
-
+@pytest.mark.slow
 def test_user_files_in_output_folders_survive_runs(done):
-    project, out = done
+    project, out, _ = done
     # the attack: an input log kept in DIR/ingest/, a user's figure and notes inside output folders
     log = out / "ingest" / "my_log.csv"
     shutil.copyfile(project / "data" / "field_log_synthetic.csv", log)
@@ -288,9 +280,10 @@ def test_run_folder_below_a_file_or_in_proc_is_one_line(tmp_path, out_of):
 
 # ------------------------------------------------------------------------------------ links
 
+@pytest.mark.slow
 @pytest.mark.parametrize("link", ["datasets", "figures", "datasets/gain", ".feedmix/tmp"])
 def test_links_in_the_run_folder_are_not_followed(done, tmp_path, link):
-    project, out = done
+    project, out, _ = done
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     (elsewhere / "precious").mkdir()
@@ -379,7 +372,7 @@ def test_interrupted_commit_is_rolled_back_at_every_step(tmp_path, monkeypatch):
 
 
 def test_folder_of_an_older_feedmix_adopts_its_recorded_outputs(done):
-    project, out = done
+    project, out, _ = done
     (out / ".feedmix" / "manifest.json").unlink()  # as an older feedmix left it
     man = Manifest.load(out)
     assert "report.html" in man.files and "datasets/gain/part-0.parquet" in man.files
@@ -402,6 +395,7 @@ def test_outputs_honour_the_umask(tmp_path, umask):
     assert stat.S_IMODE(os.stat(tmp_path / "x.json").st_mode) == 0o666 & ~umask
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(os.name == "nt", reason="POSIX file modes")
 def test_run_outputs_are_readable_by_the_group(project):
     old = os.umask(0o002)  # a shared folder
@@ -416,6 +410,7 @@ def test_run_outputs_are_readable_by_the_group(project):
     assert set(modes.values()) == {0o664}, modes
 
 
+@pytest.mark.slow
 def test_long_names_get_a_short_temporary_name(project, tmp_path):
     name = "l" * 240 + ".csv"  # 244 characters: the old '.NAME.XXXXXXXX.tmp' exceeded 255
     with atomic_path(tmp_path / name) as tmp:
@@ -539,7 +534,7 @@ def test_click_usage_errors_are_one_line(args, message):
 
 def test_commands_writing_into_a_run_folder_take_the_lock(done, tmp_path):
     """`feedmix wear` overwrote wear_summary.json while a pipeline run used the folder; now each waits its turn."""
-    project, out = done
+    project, out, _ = done
     log = out / "datasets" / "logs" / "log=field_log_synthetic" / "part-0.parquet"
     before = snapshot(out)
     with RunLock(out):  # a pipeline run holds the folder
@@ -559,8 +554,9 @@ def test_commands_writing_into_a_run_folder_take_the_lock(done, tmp_path):
     assert not (tmp_path / "plain" / ".feedmix").exists()
 
 
+@pytest.mark.slow
 def test_report_command_replaces_only_its_own_figures(done):
-    project, out = done
+    project, out, _ = done
     (out / "figures" / "my_plot.png").write_bytes(b"\x89PNG mine")
     (out / "figures" / "old_feedmix_figure.png").write_bytes(b"\x89PNG feedmix's")
     man = Manifest.load(out)
@@ -575,9 +571,10 @@ def test_report_command_replaces_only_its_own_figures(done):
     assert {name: what for name, what, _ in quick(project, out).stages}["report"] == "up to date"
 
 
+@pytest.mark.slow
 def test_report_refuses_a_folder_mixing_definitions(done):
     """A run killed after some stages of a changed definition left wear at the new k_a, gain at the old."""
-    project, out = done
+    project, out, _ = done
     quick(project, out, "wear.k_a=2e-4", only=("wear",))  # the state such a killed run leaves
     code, lines = cli("report", "--out", out)
     assert code == 2 and len(lines) == 1, lines
@@ -588,8 +585,9 @@ def test_report_refuses_a_folder_mixing_definitions(done):
     assert code == 0, lines
 
 
+@pytest.mark.slow
 def test_dropped_logs_leave_no_outputs_behind(done):
-    project, out = done
+    project, out, _ = done
     assert (out / "datasets" / "logs").is_dir() and LockFile(out).get("fuse")
     quick(project, out, "sensors.logs=[]")
     for rel in ("datasets/logs", "datasets/fusion", "ingest", "fusion"):
@@ -603,7 +601,7 @@ def test_dropped_logs_leave_no_outputs_behind(done):
 # ---------------------------------------------------------------------- reproducible folders
 
 def test_cache_does_not_depend_on_the_working_folder_or_the_project_location(done, tmp_path_factory, monkeypatch):
-    project, out = done
+    project, out, _ = done
     elsewhere = tmp_path_factory.mktemp("elsewhere")
     monkeypatch.chdir(elsewhere)  # the attack: the same definition run from another folder
     code, lines = cli("pipeline", "status", "--config", project / "pipelines" / "default.toml", "--out", out,
@@ -619,7 +617,7 @@ def test_cache_does_not_depend_on_the_working_folder_or_the_project_location(don
 
 
 def test_status_exit_code_and_missing_sensors(done):
-    project, out = done
+    project, out, _ = done
     base = ["pipeline", "status", "--config", project / "pipelines" / "default.toml", "--out", out,
             *sum((["-S", s] for s in SMALL), [])]
     assert cli(*base)[0] == 0
@@ -631,6 +629,7 @@ def test_status_exit_code_and_missing_sensors(done):
         assert code == 2 and lines == [f"feedmix: error: --sensors {project / 'missing.csv'}: file not found"]
 
 
+@pytest.mark.slow
 def test_run_folder_definition_reproduces_the_run(project, tmp_path, monkeypatch):
     """config.toml was a copy of the variant: base not merged, its relative paths broken from the run folder."""
     sub = project / "pipelines" / "variants"
@@ -735,6 +734,7 @@ def test_override_errors_are_blamed_on_the_override(project):
     assert code == 2 and lines == [f"feedmix: error: {bad}: study.seed = -1 must be >= 0 (a NumPy random seed)"]
 
 
+@pytest.mark.slow
 def test_ingest_and_fuse_replace_only_their_own_files(project, tmp_path):
     """`feedmix ingest/fuse --out DIR` replaced a user's file of the output's name; now they refuse, writing nothing."""
     csv = project / "data" / "field_log_synthetic.csv"
