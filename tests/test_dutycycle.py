@@ -164,6 +164,7 @@ def _loading_at(cycle, f):
     return DutyCycle((Phase(ph.name, ph.duration, ph.omega, ph.mass_start, ph.mass_end, 0.0, f, 1),))
 
 
+@pytest.mark.slow  # 2 x 81 orbits of the tyre law
 @pytest.mark.parametrize("f", [0.2, 0.3])
 def test_ramp_across_breakaway_matches_a_dense_average(cycle, f):
     """Where the baseline breaks loose within the ramp (at 0.3: 2 513 kg of 4 000, then a steep rise to gross

@@ -224,6 +224,7 @@ def test_background_per_distance_follows_the_driving():
 
 # ------------------------------------------------------------------------- friction regimes (issue 23)
 
+@pytest.mark.slow  # a 24-sample Monte Carlo
 def test_monte_carlo_reports_the_regimes(study):
     from feedmix.breakaway import breakaway_friction
     from feedmix.study import REGIME_DECIDED, regimes
