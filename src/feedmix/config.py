@@ -33,7 +33,7 @@ from pathlib import Path
 
 from .designs import resolve_designs
 from .dutycycle import DutyCycle, cycle_from_mapping
-from .errors import FeedmixError, ParameterError
+from .errors import FeedmixError, InputFileError, ParameterError
 from .iotools import read_toml
 from .laws import LAWS, get_law
 from .params import MixerParams
@@ -247,16 +247,17 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
                  {k: raw[k] for k in ("pipeline", "report") if k in raw}, fusion_settings, fleet)
     cfg.bands, cfg.duration_spread = bands, spread
     _check_fleet(cfg, where)
-    csv = calibration.get("tread_csv")
-    if csv and not cfg.resolve(csv).is_file():
-        raise ConfigError(f"{where}: calibration.tread_csv = {csv!r}: file not found (looked at {cfg.resolve(csv)})")
+    if calibration.get("tread_csv"):
+        input_file(cfg.resolve(calibration["tread_csv"]), f"{where}: calibration.tread_csv = "
+                                                          f"{calibration['tread_csv']!r}")
+    if sensors.get("mapping"):
+        input_file(cfg.resolve(sensors["mapping"]), f"{where}: sensors.mapping = {sensors['mapping']!r}")
     if calibration.get("tread_csv") and calibration["design"] not in designs:
         raise ConfigError(f"{where}: calibration.design = {calibration['design']!r} is not a design")
     for i, log in enumerate(sensors["logs"]):
         if not isinstance(log, str):
             raise ConfigError(f"{where}: sensors.logs[{i}] = {log!r} must be a file path string")
-        if not cfg.resolve(log).is_file():
-            raise ConfigError(f"{where}: sensors.logs[{i}] = {log!r}: file not found (looked at {cfg.resolve(log)})")
+        input_file(cfg.resolve(log), f"{where}: sensors.logs[{i}] = {log!r}")
     from .sensors.detect import FORMATS
 
     if sensors["format"] not in FORMATS:
@@ -266,6 +267,22 @@ def from_dict(raw: dict, path: Path | None = None, require_cycle: bool = True) -
     if sensors["design"] not in designs:
         raise ConfigError(f"{where}: sensors.design = {sensors['design']!r} is not a design")
     return cfg
+
+
+def input_file(path: Path, what: str) -> None:
+    """``path`` (an input file the definition or the command line names) is a regular file, else a one-line error.
+
+    ``what`` says where it was named (``DEFINITION: sensors.logs[0] = 'x.csv'``, ``--sensors x.csv``), followed
+    by the path looked at unless ``what`` shows it; a pipe, a device or a folder is named as such, not as a missing file
+    (:func:`feedmix.userfiles.check_file`; its size is bounded by its reader).
+    """
+    from .userfiles import check_file
+
+    try:
+        check_file(path, 1 << 62)
+    except InputFileError as exc:
+        looked = "" if str(path) in what else f" (looked at {path})"
+        raise ConfigError(f"{what}: {exc.message}{looked}") from None
 
 
 def _check_fleet(cfg: Config, where: str) -> None:
@@ -287,8 +304,8 @@ def _check_fleet(cfg: Config, where: str) -> None:
         raise ConfigError(f"{where}: [fleet] needs fleet.logs (a folder with one sub-folder of logs per machine): "
                           "without logs no slip energy is measured")
     for key in ("machines", "tread", "usage"):
-        if fl[key] and not cfg.resolve(fl[key]).is_file():
-            raise ConfigError(f"{where}: fleet.{key} = {fl[key]!r}: file not found (looked at {cfg.resolve(fl[key])})")
+        if fl[key]:
+            input_file(cfg.resolve(fl[key]), f"{where}: fleet.{key} = {fl[key]!r}")
     if not cfg.resolve(fl["logs"]).is_dir():
         raise ConfigError(f"{where}: fleet.logs = {fl['logs']!r}: not a folder (looked at {cfg.resolve(fl['logs'])})")
     from .fleet.tables import machine_logs, read_machines, read_tread, read_usage

@@ -3,7 +3,9 @@
 The one place where the model's inputs come from disk (the model modules read
 nothing); field-logger CSVs have their readers in :mod:`feedmix.sensors`,
 Parquet is written by :mod:`feedmix.datasets`.  Every problem with a file is
-a one-line :class:`~feedmix.errors.InputFileError` naming file, line and column.
+a one-line :class:`~feedmix.errors.InputFileError` naming file, line and column;
+every file is read through :mod:`feedmix.userfiles` (a regular file, its size
+bounded before it is read).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import tomllib
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -18,20 +21,22 @@ import numpy as np
 from .calibration import EXAMPLE_WORDS, REQUIRED, TreadData
 from .dutycycle import DutyCycle, DutyCycleError, cycle_from_mapping
 from .errors import InputFileError
+from .userfiles import MAX_TEXT_BYTES, read_text
+
+#: Largest table read [bytes] (tread readings, the fleet's tables; a million readings is about 40 MB).
+MAX_TABLE_BYTES = 200 * 2**20
 
 
 def read_toml(path: str | Path) -> dict:
     """Read a TOML file, turning a missing file or a syntax error into a one-line error."""
     path = Path(path)
+    text = read_text(path, MAX_TEXT_BYTES)
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise InputFileError(path, "file not found") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputFileError(path, f"not valid TOML: {exc}") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
-        raise InputFileError(path, f"cannot be read: {exc}") from None
+    except RecursionError:
+        raise InputFileError(path, "not valid TOML: nested too deeply") from None
 
 
 def load_cycle(path) -> DutyCycle:
@@ -46,21 +51,14 @@ def load_cycle(path) -> DutyCycle:
                               MixerParams.from_mapping(data.get("mixer", {}), where=f"{path} [mixer]"))
 
 
-def csv_lines(path, max_bytes: int | None = None) -> tuple[list[tuple[int, str]], list[str]]:
+def csv_lines(path, max_bytes: int = MAX_TABLE_BYTES) -> tuple[list[tuple[int, str]], list[str]]:
     """A commented CSV's data lines ``(line number, text)`` (blank and ``#`` lines left out) and its comments.
 
-    Refuses, naming the file: a missing file, one that is not UTF-8 text, and one above ``max_bytes``.
+    Refuses, naming the file: a missing file, a pipe, device or folder, one that is not UTF-8 text,
+    and one above ``max_bytes`` (:func:`feedmix.userfiles.read_text`).
     """
     path = Path(path)
-    try:
-        if max_bytes is not None and path.stat().st_size > max_bytes:
-            raise InputFileError(path, f"{path.stat().st_size / 2**20:.0f} MB; a table may have at most "
-                                       f"{max_bytes // 2**20} MB")
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputFileError(path, "file not found") from None
-    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
-        raise InputFileError(path, f"cannot be read as a text CSV: {exc}") from None
+    text = read_text(path, max_bytes, encoding="utf-8-sig", hint="of a table")
     raw = text.splitlines()
     comments = [ln for ln in raw if ln.lstrip().startswith("#")]
     return [(i, ln) for i, ln in enumerate(raw, start=1) if ln.strip() and not ln.lstrip().startswith("#")], comments
@@ -114,7 +112,7 @@ def read_tread_csv(path) -> TreadData:
                 raise InputFileError(path, f"depth {d * 1e3:g} mm grows with use for tyre {t!r} "
                                      f"(previous {d0 * 1e3:g} mm)", line=no, column="depth_mm")
         last[t] = (h, d)
-    counts = {t: tyres.count(t) for t in last}
+    counts = Counter(tyres)  # (tyres.count per tyre was quadratic: minutes for a large table)
     few = [t for t, c in counts.items() if c < 2]
     if few:
         raise InputFileError(path, f"tyre {few[0]!r} has one measurement; a wear line needs at least two")

@@ -31,10 +31,8 @@ import pandas as pd
 from ..calibration import EXAMPLE_WORDS
 from ..designs import name_problem
 from ..errors import InputFileError
-from ..iotools import csv_lines
+from ..iotools import MAX_TABLE_BYTES, csv_lines
 
-#: Largest fleet table read [bytes] (a million readings is about 40 MB).
-MAX_TABLE_BYTES = 200 * 2**20
 
 #: Tyre labels accepted for each wheel of the model's axle (wheel 1 is the left tyre in the direction of
 #: travel, docs/model.md, section 2).

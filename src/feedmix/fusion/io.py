@@ -29,7 +29,10 @@ def read_log(path) -> pd.DataFrame:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from ..userfiles import check_file
+
     path = Path(path)
+    check_file(path, 1 << 62)  # a regular file (a pipe would hang the reader); its size bounds nothing here
     try:
         return pq.read_table(path).to_pandas()
     except FileNotFoundError:

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..config import (Config, ConfigError, bundled_dir, dump_toml, find_definition, load_config,
+from ..config import (Config, ConfigError, bundled_dir, dump_toml, find_definition, input_file, load_config,
                       relative_path, resolved_definition)
 from . import store
 from ..terminal import Echo
@@ -245,8 +245,7 @@ def sensor_paths(sensors) -> list[Path]:
     """``--sensors`` files, each of which must exist (as ``run`` and ``status`` both check)."""
     paths = [Path(s) for s in sensors]
     for s in paths:
-        if not s.is_file():
-            raise ConfigError(f"--sensors {s}: file not found")
+        input_file(s, f"--sensors {s}")
     return paths
 
 

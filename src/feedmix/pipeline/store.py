@@ -35,6 +35,13 @@ What a run may touch (the guarantees, also in the README):
   folders).
 * Every file is created with the mode the umask gives (as ``open`` would),
   not the 0600 of a temporary file (:func:`feedmix.datasets.atomic_path`).
+* The run folder's own records (the lock file, the manifest, the commit
+  journal) are untrusted input: anyone who can write ``DIR/.feedmix/`` could
+  have written them.  Each is read through :func:`feedmix.userfiles.read_text`
+  (a regular file, no link, size bounded), must have feedmix's shape, and
+  every path in it must name a place inside the run folder's outputs
+  (:func:`record_path`: relative, no ``..``, not in ``.feedmix/``); anything
+  else is a one-line :class:`RunFolderError` before a file is touched.
 
 A folder of an earlier feedmix version has no manifest: its outputs whose
 content still matches the lock file's record are adopted as feedmix's
@@ -55,6 +62,7 @@ from pathlib import Path, PurePosixPath
 
 from ..datasets import META_KEY, atomic_path
 from ..errors import FeedmixError
+from ..userfiles import MAX_TEXT_BYTES, read_text
 
 try:
     import fcntl
@@ -83,6 +91,7 @@ class RunFolderError(FeedmixError, OSError):
 
 
 def hash_file(path: Path) -> str:
+    """SHA-256 of a regular file's content."""
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
@@ -91,30 +100,106 @@ def hash_file(path: Path) -> str:
 
 
 def hash_path(path: str | Path) -> str | None:
-    """SHA-256 of a file, or of a folder (relative names and contents, sorted); None when missing."""
+    """SHA-256 of a file, or of a folder (relative names and contents, sorted); None when missing.
+
+    Links are not followed: a link is hashed by its target's name, and a folder's links,
+    pipes and devices are left out (what feedmix writes is regular files).
+    """
     path = Path(path)
-    if path.is_file():
+    st = _lstat(path)
+    if st is None:
+        return None
+    if stat.S_ISLNK(st.st_mode):
+        return hashlib.sha256(b"symbolic link to " + os.fsencode(os.readlink(path))).hexdigest()
+    if stat.S_ISREG(st.st_mode):
         return hash_file(path)
-    if path.is_dir():
+    if stat.S_ISDIR(st.st_mode):
         h = hashlib.sha256()
-        for f in sorted(p for p in path.rglob("*") if p.is_file()):
-            h.update(f.relative_to(path).as_posix().encode())
-            h.update(hash_file(f).encode())
+        for rel in sorted(_files_under(path, "."), key=PurePosixPath):  # the order of the names' parts
+            h.update(PurePosixPath(rel).as_posix().encode())
+            h.update(hash_file(path / rel).encode())
         return h.hexdigest()
     return None
+
+
+# ------------------------------------------------------------------------- the records, untrusted
+
+#: Stands for a record that is not valid JSON (a write that never finished).
+_GARBLED = object()
+
+
+def _read_record(path: Path):
+    """The JSON of one of the run folder's records; None when absent, :data:`_GARBLED` when not JSON.
+
+    A link, a pipe, a device or a record above :data:`feedmix.userfiles.MAX_TEXT_BYTES` is a
+    :class:`RunFolderError` (:func:`feedmix.userfiles.read_text`, links not followed).
+    """
+    if _lstat(path) is None:
+        return None
+    from ..errors import InputFileError
+
+    try:
+        text = read_text(path, MAX_TEXT_BYTES, follow_links=False)
+    except InputFileError as exc:
+        if exc.message == "file not found":
+            return None
+        if exc.message.startswith("not UTF-8"):
+            return _GARBLED
+        raise RunFolderError(f"{exc}; it is one of feedmix's records of the run folder: remove it") from None
+    try:
+        return json.loads(text)
+    except (ValueError, RecursionError):
+        return _GARBLED
+
+
+def record_path(rel, record: Path, what: str, remedy: str) -> str:
+    """``rel``, a path read from the run folder's record ``record``, once it names an output inside the folder.
+
+    Relative, POSIX, no ``.`` or ``..`` part, no control character, not in ``.feedmix/``;
+    else a :class:`RunFolderError` naming the record, the entry and ``remedy``.  Links on the
+    way are checked where the path is used (:func:`_blocked`).
+    """
+    ok = isinstance(rel, str) and 0 < len(rel) < 4096 and "\\" not in rel and not any(ord(c) < 32 for c in rel)
+    if ok:
+        parts = rel.split("/")
+        ok = (not rel.startswith("/") and all(p not in ("", ".", "..") for p in parts) and parts[0] != WORK
+              and not (os.name == "nt" and ":" in rel))
+    if not ok:
+        shown = rel if isinstance(rel, str) else json.dumps(rel, default=str)
+        raise RunFolderError(f"{record}: {what} {shown[:200]!r} is not a path inside the run folder; feedmix does "
+                             f"not act on it (the record was not written by feedmix): {remedy}")
+    return rel
+
+
+def _records(record: Path, rels, what: str, remedy: str) -> list[str]:
+    if not isinstance(rels, list):
+        raise RunFolderError(f"{record}: {what} is not a list; the record was not written by feedmix: {remedy}")
+    return [record_path(r, record, what, remedy) for r in rels]
 
 
 class LockFile:
     """The record of each stage's last good run (``DIR/feedmix.lock.json``)."""
 
+    #: The parts of a stage's record that are mappings (what the runner compares).
+    MAPPINGS = ("params", "files", "upstream", "outputs")
+
     def __init__(self, root: Path):
         self.path = Path(root) / LOCK_NAME
         self.stages: dict = {}
-        if self.path.is_file():
-            try:
-                self.stages = json.loads(self.path.read_text()).get("stages", {})
-            except (json.JSONDecodeError, UnicodeDecodeError):
-                self.stages = {}  # unreadable record: every stage counts as never run
+        doc = _read_record(self.path)
+        if doc is None or doc is _GARBLED:
+            return  # no record, or a write that never finished: every stage counts as never run
+        remedy = "remove it, and every stage runs again"
+        stages = doc.get("stages") if isinstance(doc, dict) else None
+        if not isinstance(stages, dict) or not all(
+                isinstance(rec, dict) and all(isinstance(rec.get(k, {}), dict) for k in self.MAPPINGS)
+                for rec in stages.values()):
+            raise RunFolderError(f"{self.path}: not feedmix's lock file (expected {{\"stages\": {{stage: record}}}} "
+                                 f"with {', '.join(self.MAPPINGS)} tables): {remedy}")
+        for rec in stages.values():
+            for rel in rec.get("outputs", {}):
+                record_path(rel, self.path, "the output", remedy)
+        self.stages = stages
 
     def get(self, stage: str) -> dict | None:
         return self.stages.get(stage)
@@ -361,13 +446,12 @@ class Manifest:
     def load(cls, root: Path) -> "Manifest":
         """The manifest of ``root``; for a folder of an older feedmix, the recorded outputs still as recorded."""
         man = cls(root)
-        try:
-            man.files = set(json.loads(man.path.read_text())["files"])
+        doc = _read_record(man.path)
+        if isinstance(doc, dict) and "files" in doc:
+            man.files = set(_records(man.path, doc["files"], "the entry",
+                                     "remove it; feedmix rebuilds it from the lock file"))
             return man
-        except FileNotFoundError:
-            pass
-        except (OSError, ValueError, KeyError, TypeError):
-            pass  # unreadable: rebuilt from the lock file, as for an older folder
+        # absent or unreadable: rebuilt from the lock file, as for an older folder
         for rec in LockFile(root).stages.values():
             for rel, h in (rec.get("outputs") or {}).items():
                 if h and hash_path(man.root / rel) == h:
@@ -427,11 +511,11 @@ def _make_parents(root: Path, rel: str) -> Path:
 
 
 def _prune_dirs(root: Path, rels, stop: Path) -> None:
-    """Remove the folders of ``rels`` that are now empty, deepest first, never ``stop`` or above it."""
+    """Remove the folders of ``rels`` that are now empty, deepest first, never ``stop`` or above it (nor through a link)."""
     dirs = {p for r in rels for p in (root / r).parents if stop in p.parents}
     for d in sorted(dirs, key=lambda p: len(p.parts), reverse=True):
         st = _lstat(d)
-        if st is not None and stat.S_ISDIR(st.st_mode):
+        if st is not None and stat.S_ISDIR(st.st_mode) and _blocked(root, d.relative_to(root).as_posix()) is None:
             with contextlib.suppress(OSError):
                 os.rmdir(d)  # only an empty folder
 
@@ -463,7 +547,8 @@ def commit(stage_dir: Path, root: Path, outputs: list[str]) -> None:
         for f in produced:
             why = _blocked(root, f)
             st = _lstat(root / f)
-            if why is None and st is not None and not (stat.S_ISREG(st.st_mode) and f in man.files):
+            if why is None and st is not None and not (stat.S_ISREG(st.st_mode) and (
+                    f in man.files or written_by_feedmix(root / f))):  # by content: the manifest may be lost
                 kind = ("a symbolic link" if stat.S_ISLNK(st.st_mode) else
                         "a folder" if stat.S_ISDIR(st.st_mode) else "a file feedmix did not write")
                 why = f"{root / f}: is {kind}; feedmix replaces only its own files (move it away)"
@@ -481,7 +566,7 @@ def commit(stage_dir: Path, root: Path, outputs: list[str]) -> None:
         why = _blocked(root, d + "/x")
         if why:
             raise RunFolderError(why)
-    backup = root / WORK / "old" / stage_dir.name
+    backup = _backup(root, stage_dir.name)
     journal = {"stage_dir": stage_dir.name, "backup": backup.relative_to(root).as_posix(), "install": new,
                "displaced": displaced, "state": "backup"}
     _real_dir(_real_dir(root / WORK / "old") / stage_dir.name, "the backup folder")
@@ -504,8 +589,29 @@ def commit(stage_dir: Path, root: Path, outputs: list[str]) -> None:
     shutil.rmtree(stage_dir, ignore_errors=True)
 
 
+def _backup(root: Path, stage_dir: str) -> Path:
+    """Where a commit keeps the files it displaces (always below ``DIR/.feedmix/old/``)."""
+    return root / WORK / "old" / stage_dir
+
+
+def _journal(root: Path, doc) -> dict:
+    """The commit journal ``doc`` once its shape and every path in it are feedmix's (:func:`record_path`)."""
+    path = root / WORK / JOURNAL
+    remedy = "remove it (an interrupted commit it describes is then not rolled back)"
+    name = doc.get("stage_dir") if isinstance(doc, dict) else None
+    if (not isinstance(name, str) or not name or name in (".", "..") or "/" in name or "\\" in name
+            or doc.get("state") not in ("backup", "install", "done")):
+        raise RunFolderError(f"{path}: not feedmix's commit journal (expected stage_dir, state, backup, install, "
+                             f"displaced): {remedy}")
+    if doc.get("backup") != _backup(root, name).relative_to(root).as_posix():
+        raise RunFolderError(f"{path}: the backup {str(doc.get('backup'))[:200]!r} is not "
+                             f"{WORK}/old/{name}; feedmix does not act on it: {remedy}")
+    return {**doc, "install": _records(path, doc.get("install"), "the installed file", remedy),
+            "displaced": _records(path, doc.get("displaced"), "the displaced file", remedy)}
+
+
 def _finish(root: Path, journal: dict) -> None:
-    backup = root / journal["backup"]
+    backup = _backup(root, journal["stage_dir"])
     if backup.is_dir() and not backup.is_symlink():
         shutil.rmtree(backup, ignore_errors=True)
     (root / WORK / JOURNAL).unlink(missing_ok=True)
@@ -513,14 +619,16 @@ def _finish(root: Path, journal: dict) -> None:
 
 def _roll_back(root: Path, journal: dict) -> str:
     """Undo an interrupted commit: take out what it installed, put back what it displaced."""
-    backup = root / journal["backup"]
+    backup = _backup(root, journal["stage_dir"])
     if journal["state"] == "install":
         for f in journal["install"]:
             st = _lstat(root / f)
             if _blocked(root, f) is None and st is not None and stat.S_ISREG(st.st_mode):
                 os.unlink(root / f)
     for f in journal["displaced"]:
-        if (backup / f).is_file() and _blocked(root, f) is None and _lstat(root / f) is None:
+        st = _lstat(backup / f)
+        if (st is not None and stat.S_ISREG(st.st_mode) and _blocked(backup, f) is None and _blocked(root, f) is None
+                and _lstat(root / f) is None):
             os.replace(backup / f, _make_parents(root, f))
     _prune_dirs(root, journal["install"], root)
     return f"rolled back the interrupted commit of {journal['stage_dir']}"
@@ -535,15 +643,16 @@ def recover(root: Path) -> list[str]:
     """
     root = Path(root)
     work = _real_dir(root / WORK, "feedmix's work folder")
+    LockFile(root)  # the records are checked before anything is done (a RunFolderError when not feedmix's)
+    if _lstat(work / MANIFEST) is not None:
+        Manifest.load(root)
     notes = []
-    try:
-        journal = json.loads((work / JOURNAL).read_text())
-    except FileNotFoundError:
-        journal = None
-    except (OSError, ValueError):
+    journal = _read_record(work / JOURNAL)
+    if journal is _GARBLED:
         journal = None  # a journal write that never finished: its commit had not moved anything yet
         (work / JOURNAL).unlink(missing_ok=True)
     if journal is not None:
+        journal = _journal(root, journal)
         if journal.get("state") in ("backup", "install"):
             notes.append(_roll_back(root, journal))
         _finish(root, journal)

@@ -26,6 +26,8 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputFileError
+from ..userfiles import check_file, human_bytes
+from ..userfiles import read_bytes as _read_checked
 
 #: Largest file read by default [bytes] (1 GiB).
 MAX_BYTES = 1 << 30
@@ -62,38 +64,25 @@ _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 csv.field_size_limit(max(csv.field_size_limit(), MAX_LINE_BYTES))
 
 
-def human_bytes(n: int) -> str:
-    """``n`` bytes as a short string with a binary prefix, e.g. ``'1.5 GiB'``."""
-    for unit in ("B", "KiB", "MiB", "GiB"):
-        if n < 1024 or unit == "GiB":
-            return f"{n:.3g} {unit}" if unit != "B" else f"{n} B"
-        n /= 1024
-    return f"{n:.3g} GiB"  # pragma: no cover
+#: The end of the too-large message of a log.
+_LIMIT_HINT = "of one ingest (--max-size); split it into shorter logs or raise the limit"
 
 
 def _check_file(path: Path, max_bytes: int) -> int:
-    if not path.exists():
-        raise InputFileError(path, "file not found")
-    if path.is_dir():
-        raise InputFileError(path, "is a folder, not a file")
-    size = path.stat().st_size
+    """The size of a log once it is a regular file, not empty, not above ``max_bytes`` (:mod:`feedmix.userfiles`)."""
+    size = check_file(path, max_bytes, _LIMIT_HINT)
     if size == 0:
         raise InputFileError(path, "file is empty")
-    if size > max_bytes:
-        raise InputFileError(path, f"file is {human_bytes(size)}, above the {human_bytes(max_bytes)} limit "
-                                   "of one ingest (--max-size); split it into shorter logs or raise the limit")
     return size
 
 
 def read_bytes(path: Path, max_bytes: int = MAX_BYTES, limit: int | None = None) -> bytes:
-    """The file's bytes (at most ``limit`` of them), after checking that it exists, is not empty and not too large."""
+    """The file's bytes (at most ``limit`` of them), after checking that it is a regular file, not empty, not too large."""
     path = Path(path)
-    _check_file(path, max_bytes)
-    try:
-        with open(path, "rb") as f:
-            return f.read() if limit is None else f.read(limit)
-    except OSError as exc:
-        raise InputFileError(path, f"cannot be read: {exc.strerror or exc}") from None
+    raw = _read_checked(path, max_bytes, limit, _LIMIT_HINT)
+    if not raw:
+        raise InputFileError(path, "file is empty")
+    return raw
 
 
 def encoding_of(path: Path, raw: bytes) -> str:
