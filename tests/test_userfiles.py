@@ -58,6 +58,7 @@ def cli(*args, timeout=120):
     return res.returncode, [ln for ln in res.stderr.strip().splitlines() if not ln.startswith("feedmix: warning")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["fifo", "zero"])
 def test_every_input_file_goes_through_the_guard(hostile, tmp_path, kind):
     """`feedmix calibrate FIFO` hung, `/dev/zero` exhausted memory; the same for --map, a log and a Parquet log."""
@@ -70,11 +71,15 @@ def test_every_input_file_goes_through_the_guard(hostile, tmp_path, kind):
                  ["fuse", bad, "--design", "baseline", "--out", tmp_path / "o3"],
                  ["pipeline", "status", "--config", bad]):
         code, lines = cli(*args)
+        if args[0] == "ingest":  # ingest's report: a line per file, then its count of files not ingested
+            assert lines[1:] == ["feedmix: 1 of 1 file(s) not ingested"], lines
+            lines = lines[:1]
         assert code == 2 and len(lines) == 1, (args, lines)
         assert str(bad) in lines[0] and message in lines[0], (args, lines)
     assert not any((tmp_path / o).exists() for o in ("o1", "o2", "o3"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["sensors.mapping", "calibration.tread_csv", "sensors.logs"])
 def test_definition_files_that_are_pipes_are_refused_before_the_first_stage(hostile, tmp_path, key):
     """sensors.mapping = a FIFO hung `pipeline run` in its ingest stage; a FIFO fleet table was 'file not found'."""

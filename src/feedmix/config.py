@@ -612,8 +612,8 @@ def find_definition(name: str | Path | None) -> Path:
     if name is None:
         return default_config_path()
     path = Path(name)
-    if path.is_file():
-        return path
+    if path.is_file() or (os.path.lexists(path) and not path.is_dir()):
+        return path  # anything there is what was meant: read_toml names a pipe or a folder as such
     bundled = bundled_definitions()
     key = path.stem if path.suffix == ".toml" and path.parent == Path(".") else str(name)
     if key in bundled:
