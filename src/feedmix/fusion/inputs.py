@@ -214,8 +214,8 @@ def prepare(log: pd.DataFrame, params: MixerParams, design: Design | str, settin
     t = log["t"].to_numpy(dtype=float) - float(log["t"].iloc[0])
     R_std, how = measurement_noise(z, t, rate, channels, settings)
     if np.any(~(R_std > 0)):
-        raise FusionInputError("the measurement-noise level came out as zero; give it with "
-                               "--set fusion.accel_noise=... [m/s^2]")
+        raise FusionInputError("the measurement-noise level came out as zero or could not be estimated (no "
+                               "stretch of valid samples); give it with --set fusion.accel_noise=... [m/s^2]")
     channel = None
     if "omega" in log.columns and np.any(np.isfinite(log["omega"].to_numpy(dtype=float))):
         channel = log["omega"].to_numpy(dtype=float)

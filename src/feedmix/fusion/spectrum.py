@@ -64,8 +64,11 @@ def peak_frequency(x, rate, band, exclude=(), exclude_width=0.05, refine=True):
     Returns
     -------
     float
-        The refined peak [rad s^-1], or NaN if the band holds no FFT bin.
+        The refined peak [rad s^-1], or NaN if the band holds no FFT bin or ``x`` fewer than
+        two valid samples (a window inside a paused recording).
     """
+    if np.count_nonzero(np.isfinite(x)) < 2:
+        return float("nan")
     x = _fill_gaps(x)
     x = x - x.mean()
     n = len(x)
@@ -205,7 +208,8 @@ def noise_floor(x, rate, band=(0.6, 0.95)):
     -------
     float
         ``sqrt(S * rate / 2)`` with ``S`` the mean one-sided PSD in the band
-        [unit^2 Hz^-1]: the variance of white noise of that density.
+        [unit^2 Hz^-1]: the variance of white noise of that density; NaN when ``x``
+        holds no NaN-free stretch of 16 samples (a stretch inside a pause).
     """
     x = np.asarray(x, dtype=float)
     good = np.isfinite(x)
@@ -220,6 +224,8 @@ def noise_floor(x, rate, band=(0.6, 0.95)):
     f = np.fft.rfftfreq(nper, 1.0 / rate)
     bins = np.flatnonzero((f >= band[0] * nyq) & (f <= band[1] * nyq) & (f > 0) & (f < nyq))
     acc, weight = 0.0, 0
+    if not runs or not len(bins):
+        return float("nan")
     for a, b in runs:
         seg = x[a:b]
         # median over segments (bias-corrected): a transient (the auger starting) does not lift the floor
