@@ -2,11 +2,15 @@
 
 Every error caused by input (:class:`feedmix.errors.FeedmixError`, click's
 usage errors) ends as one line on stderr and exit code 2, without a
-traceback and without a partial output file.
+traceback and without a partial output file; so does a full disk, a file-size
+limit or a quota (:data:`_ENVIRONMENT`).  Anything else is a bug of feedmix:
+one line saying so, exit code 3, and the traceback when ``FEEDMIX_TRACEBACK=1``.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 import sys
 from pathlib import Path
 
@@ -15,6 +19,13 @@ import click
 from . import __version__
 from .errors import FeedmixError
 
+
+#: Errors of the machine, not of feedmix or its input: a full disk, ``ulimit -f``, a quota, a read-only folder.
+_ENVIRONMENT = {errno.ENOSPC: "no space left on the device", errno.EFBIG: "file too large for the file-size limit",
+                errno.EDQUOT: "disk quota exceeded", errno.EROFS: "read-only file system",
+                errno.ENAMETOOLONG: "file name too long for the file system"}
+#: Exit code of an internal error (a bug): neither bad input (2) nor a result with warnings (1).
+INTERNAL_ERROR = 3
 
 #: Click's "no arguments: here is the help" (click >= 8.2), shown as click shows it.
 _HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
@@ -53,6 +64,29 @@ class _Group(click.Group):
         except KeyboardInterrupt:
             click.echo("feedmix: interrupted", err=True)
             ctx.exit(130)
+        except click.exceptions.Exit:
+            raise
+        except OSError as exc:
+            if exc.errno not in _ENVIRONMENT:
+                _internal(ctx, exc)
+            where = exc.filename or "feedmix"
+            click.echo(f"feedmix: error: {where}: {_ENVIRONMENT[exc.errno]} ({exc.strerror}); nothing half-written "
+                       "is kept: free space or raise the limit and run again", err=True)
+            ctx.exit(2)
+        except Exception as exc:  # noqa: BLE001 - the last line of defence: a bug is said to be one
+            _internal(ctx, exc)
+
+
+def _internal(ctx, exc: BaseException):
+    """A bug of feedmix: one line (the exception), the traceback on request, exit code :data:`INTERNAL_ERROR`."""
+    if os.environ.get("FEEDMIX_TRACEBACK"):
+        import traceback
+
+        traceback.print_exception(exc)
+    text = " ".join(str(exc).split())[:300]
+    click.echo(f"feedmix: internal error: {type(exc).__name__}: {text} (a bug in feedmix, not in your input; "
+               "FEEDMIX_TRACEBACK=1 shows where; please report it with the command line)", err=True)
+    ctx.exit(INTERNAL_ERROR)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})

@@ -132,6 +132,8 @@ DESIGNS: dict[str, Design] = {
 
 #: Longest design or phase name [characters]: it becomes part of a folder name (at most 255 bytes).
 MAX_NAME = 100
+#: ... and [bytes] in UTF-8: room for ``phase=`` and a file's suffix (``_spectra.png``) within 255.
+MAX_NAME_BYTES = 200
 
 
 def name_problem(name: str) -> str | None:
@@ -142,7 +144,11 @@ def name_problem(name: str) -> str | None:
     folder separator (``/``, ``\\``), ``..``, NUL or any other control or
     line-break character, nor ``%`` (Hive partitioning reads ``%XX`` as an
     escape, so the name would read back differently), and has at most
-    :data:`MAX_NAME` characters.
+    :data:`MAX_NAME` characters and :data:`MAX_NAME_BYTES` bytes in UTF-8 (a
+    file name has at most 255).  Nor may it hold an invisible formatting
+    character (a right-to-left override, a zero-width space: two machines would
+    look like one), and it must be in Unicode normal form NFC (the same name
+    typed on two systems is then the same name).
 
     Examples
     --------
@@ -159,8 +165,18 @@ def name_problem(name: str) -> str | None:
             return f"the name must not contain the control character {c!r} (it becomes a folder name)"
     if name.strip() in ("", "."):
         return "the name must not be empty, blank or '.' (it becomes a folder name)"
+    for c in name:
+        if unicodedata.category(c) == "Cf":
+            return (f"the name must not contain the invisible formatting character U+{ord(c):04X} "
+                    f"{unicodedata.name(c, '')} (two different names would look alike)")
+    if unicodedata.normalize("NFC", name) != name:
+        return (f"the name is not in Unicode normal form NFC (a letter and its accent written as two characters); "
+                f"write it as {unicodedata.normalize('NFC', name)!r}")
     if len(name) > MAX_NAME:
         return f"the name has {len(name)} characters; at most {MAX_NAME} (it becomes a folder name)"
+    if len(name.encode("utf-8")) > MAX_NAME_BYTES:
+        return (f"the name has {len(name.encode('utf-8'))} bytes in UTF-8; at most {MAX_NAME_BYTES} (it becomes a "
+                "file name, of at most 255 bytes)")
     return None
 
 

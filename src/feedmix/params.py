@@ -52,6 +52,12 @@ def param_field(default, unit, source, *, lo=None, hi=None, lo_open=False, assum
     )
 
 
+#: A parameter without an upper bound of its own may be at most this many times its default (or the top of its
+#: plausible band): six decades beyond the paper's mixer is no mixer, and near 1e308 the model's matrices overflow
+#: (``mixer.m2 = 1e308`` ended in a LinAlgError after the first stages had run).
+CEILING_FACTOR = 1e6
+
+
 class ParamSet:
     """Base of the immutable, validated parameter sets (mixer, wear).
 
@@ -115,8 +121,18 @@ class ParamSet:
             parts.append(("> " if md["lo_open"] else ">= ") + f"{md['lo']:g}")
         if md["hi"] is not None:
             parts.append(f"<= {md['hi']:g}")
+        ceiling = cls._ceiling(name)
+        if md["hi"] is None and ceiling is not None:
+            parts.append(f"<= {ceiling:g} (a million times its plausible size)")
         rng = " and ".join(parts)
         return f"a number in {md['unit']}" + (f", {rng}" if rng else "")
+
+    @classmethod
+    def _ceiling(cls, name: str) -> float | None:
+        """The implicit upper bound of a parameter without ``hi`` (:data:`CEILING_FACTOR`); None for a default of 0."""
+        md = cls.spec(name)
+        top = max(abs(md["default"]), abs((md["plausible"] or (0.0, 0.0))[1]))
+        return CEILING_FACTOR * top if top > 0 else None
 
     @classmethod
     def _unknown_message(cls, name: str) -> str:
@@ -128,7 +144,9 @@ class ParamSet:
         md = cls.spec(name) if md is None else md
         if not isinstance(value, float) or not math.isfinite(value):
             raise ParameterError(f"parameter {name!r}: value {value!r} is not allowed; expected {cls._allowed(name)}")
-        lo, hi = md["lo"], md["hi"]
+        lo, hi = md["lo"], md["hi"] if md["hi"] is not None else cls._ceiling(name)
+        if hi is None and abs(value) > 1e100:  # a default of 0: still no 1e308
+            hi = 1e100
         if (lo is not None and (value < lo or (md["lo_open"] and value == lo))) or (hi is not None and value > hi):
             raise ParameterError(f"parameter {name!r}: value {value!r} is out of range; expected {cls._allowed(name)}")
 

@@ -53,7 +53,8 @@ class WearParams(ParamSet):
         "ISO 4649 abradability of order 0.4 mm^3/J, a severe-abrasion upper bound far above road wear "
         "(Schallamach, Wear 1 (1958) 384; docs/model.md, section 13); calibrate it on measured tread "
         "depths (feedmix calibrate)",
-        lo=0.0, assumed=True, plausible=(1e-5, 1e-3), description="abradability of the tread (wear per slip energy)")
+        lo=0.0, lo_open=True, assumed=True, plausible=(1e-5, 1e-3),
+        description="abradability of the tread (wear per slip energy; 0 would leave no wear to compare)")
     L_bg: float = param_field(
         3000.0, "h",
         "agricultural tractor tyres last about 2000-3500 operating hours in service (a practitioners' band, "
