@@ -136,10 +136,18 @@ def parse_set(text: str) -> tuple[list[str], object]:
         raise ConfigError(f"-S {text!r}: empty part in key path {key!r}")
     if len(path) == 1:
         path = ["mixer", *path]
+    from .userfiles import MAX_NESTING, nesting_depth
+
+    if len(path) > MAX_NESTING:
+        raise ConfigError(f"-S {text[:80]!r}...: a key path of {len(path)} parts; at most {MAX_NESTING}")
     try:
         parsed = tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         parsed = value.strip()
+    except RecursionError:
+        parsed = None
+    if parsed is None or nesting_depth(parsed) > MAX_NESTING:
+        raise ConfigError(f"-S {text[:80]!r}...: arrays or tables nested more than {MAX_NESTING} deep")
     return path, parsed
 
 
@@ -496,6 +504,10 @@ def merge_tables(base: dict, over: dict) -> dict:
     return out
 
 
+#: Longest chain of ``pipeline.base`` definitions (a variant of a variant of ... the default).
+MAX_BASES = 16
+
+
 def read_with_base(path: Path, seen=()) -> dict:
     """Read a pipeline definition; ``[pipeline] base = "other.toml"`` deep-merges it over that file."""
     raw = read_toml(path)
@@ -507,6 +519,8 @@ def read_with_base(path: Path, seen=()) -> dict:
     base_path = (path.parent / base).resolve()
     if base_path in seen:
         raise ConfigError(f"{path}: pipeline.base {base!r} includes itself")
+    if len(seen) >= MAX_BASES:
+        raise ConfigError(f"{path}: pipeline.base chains more than {MAX_BASES} definitions; at most {MAX_BASES}")
     if not base_path.is_file():
         raise ConfigError(f"{path}: pipeline.base = {base!r}: file not found (looked at {base_path})")
     # the base's relative paths are relative to the base's folder: re-express them from this file's folder

@@ -21,7 +21,7 @@ import numpy as np
 from .calibration import EXAMPLE_WORDS, REQUIRED, TreadData
 from .dutycycle import DutyCycle, DutyCycleError, cycle_from_mapping
 from .errors import InputFileError
-from .userfiles import MAX_TEXT_BYTES, read_text
+from .userfiles import MAX_NESTING, MAX_TEXT_BYTES, nesting_depth, read_text
 
 #: Largest table read [bytes] (tread readings, the fleet's tables; a million readings is about 40 MB).
 MAX_TABLE_BYTES = 200 * 2**20
@@ -32,11 +32,14 @@ def read_toml(path: str | Path) -> dict:
     path = Path(path)
     text = read_text(path, MAX_TEXT_BYTES)
     try:
-        return tomllib.loads(text)
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputFileError(path, f"not valid TOML: {exc}") from None
     except RecursionError:
-        raise InputFileError(path, "not valid TOML: nested too deeply") from None
+        doc = None
+    if doc is None or nesting_depth(doc) > MAX_NESTING:
+        raise InputFileError(path, f"tables and arrays nested more than {MAX_NESTING} deep; feedmix's go 4 deep")
+    return doc
 
 
 def load_cycle(path) -> DutyCycle:

@@ -27,6 +27,22 @@ _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"), (s
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
+#: Deepest nesting of tables and arrays accepted in a TOML or JSON document (feedmix's own go 4 deep).
+MAX_NESTING = 32
+
+
+def nesting_depth(doc, stop: int = MAX_NESTING + 1) -> int:
+    """How deeply ``doc``'s dicts and lists nest (a scalar: 0), counted without recursion, up to ``stop``."""
+    depth, level = 0, [doc]
+    while depth < stop:
+        level = [x for x in level if isinstance(x, (dict, list))]
+        if not level:
+            break
+        depth += 1
+        level = [v for x in level for v in (x.values() if isinstance(x, dict) else x)]
+    return depth
+
+
 def human_bytes(n: int) -> str:
     """``n`` bytes as a short string with a binary prefix, e.g. ``'1.5 GiB'``."""
     for unit in ("B", "KiB", "MiB", "GiB"):
