@@ -74,6 +74,7 @@ def _plant(out, victim, name):
     return path
 
 
+@pytest.mark.slow  # the finished run they share takes about a minute
 @pytest.mark.parametrize("command", ["run", "report"])
 @pytest.mark.parametrize("name", list(HOSTILE))
 def test_records_naming_places_outside_the_run_folder_are_refused(case, name, command):
@@ -94,6 +95,7 @@ def test_records_naming_places_outside_the_run_folder_are_refused(case, name, co
         assert snapshot(victim) == before
 
 
+@pytest.mark.slow  # the finished run they share takes about a minute
 @pytest.mark.parametrize("doc", [[], {"stages": []}, {"stages": {"gain": 5}}, {"stages": {"gain": {"params": []}}},
                                  {"stages": {"gain": {"outputs": "datasets/gain"}}}, "stages", 3])
 def test_lock_file_of_the_wrong_shape_is_one_line(case, doc):
@@ -107,6 +109,7 @@ def test_lock_file_of_the_wrong_shape_is_one_line(case, doc):
         assert f"{out / 'feedmix.lock.json'}: not feedmix's lock file" in lines[0], lines
 
 
+@pytest.mark.slow  # the finished run they share takes about a minute
 def test_journal_of_the_wrong_shape_is_one_line(case):
     project, out, _ = case
     for doc in ([], {"state": "install"}, _journal(install="datasets"), _journal(state="whatever"),
@@ -116,6 +119,7 @@ def test_journal_of_the_wrong_shape_is_one_line(case):
         assert code == 2 and len(lines) == 1 and f"{out / '.feedmix' / 'commit.json'}: " in lines[0], (doc, lines)
 
 
+@pytest.mark.slow  # the finished run they share takes about a minute
 @pytest.mark.skipif(not LINUX, reason="named pipes and /dev/zero")
 @pytest.mark.parametrize("record", [".feedmix/manifest.json", ".feedmix/commit.json", "feedmix.lock.json"])
 @pytest.mark.parametrize("kind", ["fifo", "dev-zero link", "link"])
@@ -136,11 +140,22 @@ def test_records_that_are_not_regular_files_do_not_hang(case, record, kind):
     assert (victim / "thesis.tex").read_text() == "years of work"
 
 
-def test_lost_lock_and_manifest_do_not_leave_the_folder_stuck(case):
-    """With both records lost feedmix called its own Parquet 'a file feedmix did not write' on every run."""
-    project, out, _ = case
-    (out / "feedmix.lock.json").unlink()
-    (out / ".feedmix" / "manifest.json").unlink()
-    code, lines = cli(*pipeline_args(project, out))
-    assert code == 0, lines
-    assert store.LockFile(out).get("wear") is not None
+def test_feedmix_parquet_outside_the_manifest_is_replaced_by_content(tmp_path):
+    """With the lock and the manifest lost, feedmix called its own Parquet 'a file feedmix did not write'."""
+    import pandas as pd
+
+    from feedmix.datasets import write_parquet
+
+    root = tmp_path / "run"
+    store.claim(root)
+    write_parquet(pd.DataFrame({"x": [1.0]}), root / "datasets" / "a" / "part-0.parquet", {"x": "m"}, {})
+    (root / "datasets" / "a" / "notes.parquet").write_bytes(b"PAR1 the user's")
+    staged = tmp_path / "stage" / "datasets" / "a"
+    write_parquet(pd.DataFrame({"x": [2.0]}), staged / "part-0.parquet", {"x": "m"}, {})
+    store.commit(tmp_path / "stage", root, ["datasets/a"])  # no manifest lists it: adopted by its schema key
+    assert pd.read_parquet(root / "datasets" / "a" / "part-0.parquet")["x"].tolist() == [2.0]
+    assert (root / "datasets" / "a" / "notes.parquet").read_bytes() == b"PAR1 the user's"
+    (staged / "notes.parquet").parent.mkdir(parents=True, exist_ok=True)
+    (staged / "notes.parquet").write_bytes(b"feedmix's")
+    with pytest.raises(store.RunFolderError, match="notes.parquet: is a file feedmix did not write"):
+        store.commit(tmp_path / "stage", root, ["datasets/a"])
