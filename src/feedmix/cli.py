@@ -10,6 +10,7 @@ one line saying so, exit code 3, and the traceback when ``FEEDMIX_TRACEBACK=1``.
 from __future__ import annotations
 
 import errno
+import math
 import os
 import sys
 from pathlib import Path
@@ -109,6 +110,33 @@ _SET_OPT = click.option("-S", "--set", "sets", multiple=True, metavar="TABLE.KEY
                              "a bare KEY is mixer.KEY (repeatable).")
 
 
+class Quantity(click.ParamType):
+    """A number a user types on the command line: finite, in ``[lo, hi]`` (``lo`` open), in the unit it names.
+
+    The one check of every float option, before anything runs: ``nan``, ``inf`` and ``1e308`` are
+    usage errors (one line, exit code 2), not a traceback in the middle of a run.
+    """
+
+    name = "number"
+
+    def __init__(self, lo: float, hi: float, unit: str, lo_open: bool = True):
+        self.lo, self.hi, self.unit, self.lo_open = lo, hi, unit, lo_open
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            x = value
+        else:
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                self.fail(f"{value!r} is not a number", param, ctx)
+        low_ok = x > self.lo if self.lo_open else x >= self.lo
+        if not (math.isfinite(x) and low_ok and x <= self.hi):
+            self.fail(f"{value!r} must be a finite number {'>' if self.lo_open else '>='} {self.lo:g} and "
+                      f"<= {self.hi:g} [{self.unit}]", param, ctx)
+        return x
+
+
 def _verbosity(command):
     """-q and -v, the same on every command."""
     command = click.option("-v", "--verbose", is_flag=True,
@@ -152,8 +180,9 @@ _CONTACT_CHOICES = ["sine", "rolling", "coulomb", "tyre"]
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
               help="Tyre contact law [default: the definition's study.contact, the tyre law: lateral stiffness "
                    "and damping in series with a brush patch (docs/contact.md); sine: the paper's eq. (5)].")
-@click.option("--duration", type=float, default=20.0, show_default=True, help="Simulated time [s].")
-@click.option("--rate", type=float, default=100.0, show_default=True, help="Output sample rate [Hz].")
+@click.option("--duration", type=Quantity(0.0, 1e9, "s"), default=20.0, show_default=True, help="Simulated time [s].")
+@click.option("--rate", type=Quantity(0.0, 1e6, "Hz"), default=100.0, show_default=True,
+              help="Output sample rate [Hz].")
 @click.option("--method", type=click.Choice(["auto", "transient"]), default="auto", show_default=True,
               help="auto uses the periodic steady state once reached; transient integrates every step.")
 @_CONFIG_OPT
@@ -196,7 +225,7 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
 
 
 @main.command(short_help="Print the paper reproduction table.")
-@click.option("--duration", type=float, default=20.0, show_default=True,
+@click.option("--duration", type=Quantity(0.0, 7 * 86400.0, "s"), default=20.0, show_default=True,
               help="Window from rest over which peak values are taken [s].")
 @click.option("--model", type=click.Choice(_MODEL_CHOICES), default="paper", show_default=True,
               help="Model variant (see docs/model.md).")
@@ -242,9 +271,9 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
               help="TOML column mapping for any other CSV (see docs/ingest.md).")
 @click.option("--axis", "axes", multiple=True, metavar="ROLE=[-]AXIS",
               help="Sensor axis of a vehicle axis, e.g. lateral=-y or lateral=y,vertical=z (repeatable).")
-@click.option("--rate", type=float, default=None,
+@click.option("--rate", type=Quantity(0.0, 1e6, "Hz"), default=None,
               help="Output sample rate [Hz] (default: the median input rate); also the rate of logs without a clock.")
-@click.option("--max-size", type=float, default=1024.0, show_default=True,
+@click.option("--max-size", type=Quantity(0.0, 2.0**20, "MiB"), default=1024.0, show_default=True,
               help="Refuse files larger than this [MiB].")
 @click.option("--platform", type=click.Choice(["ios", "android"]), default=None,
               help="The phone's platform, when the app's axes depend on it (Sensor Logger) and no Metadata.csv "
@@ -457,7 +486,7 @@ def _toml_str(value) -> str:
 @main.command(short_help="Kalman fusion of a log with the model.")
 @click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--design", required=True, help="Auger design: baseline, two-way, or one defined in --config.")
-@click.option("--sensor-height", type=float, default=None,
+@click.option("--sensor-height", type=Quantity(-10.0, 10.0, "m", lo_open=False), default=None,
               help="Height of the hopper accelerometer above the mixer's centre of mass [m]; required "
                    "(or fusion.sensor_height in --config/--set): it cannot be estimated from the log.")
 @_SET_OPT

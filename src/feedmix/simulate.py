@@ -88,6 +88,9 @@ def check_size(duration: float, rate: float, keys=("duration", "rate")) -> None:
     if duration > MAX_DURATION:
         raise ParameterError(f"{keys[0]} = {duration:g} s is longer than the {MAX_DURATION:g} s (7 days) one "
                              "simulation may span")
+    if not duration * rate >= 1:  # (also NaN) a rate of 1e-300 Hz: no second sample, a singular fit later
+        raise ParameterError(f"{keys[0]} = {duration:g} s at {keys[1]} = {rate:g} Hz is fewer than 2 samples; "
+                             "raise the rate or the duration")
     if duration * rate + 1 > MAX_SAMPLES:
         raise ParameterError(f"{keys[0]} = {duration:g} s at {keys[1]} = {rate:g} Hz is {duration * rate:.3g} "
                              f"samples; at most {MAX_SAMPLES:,} (shorten it or lower the rate)")
