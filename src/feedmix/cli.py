@@ -208,6 +208,9 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
     des = get_design(design, cfg.designs)
     # the study's law unless told otherwise (``physical``: its law at the mixer's own forward speed)
     contact = contact or get_law(cfg.study.contact).at(standing=params.V <= 0)
+    from .pipeline.store import refuse_foreign_outputs
+
+    refuse_foreign_outputs(out.parent, [out.name])  # before simulating: a user's file of that name stays
     res = run(params, des, model=model, contact=contact, duration=duration, rate=rate, method=method)
     write_simulation(res, out)
     e1, e3 = res.slip_energy
@@ -243,6 +246,12 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
 
     params = _definition(config, sets, require_cycle=False).params
     table = reproduction_table(params, model=model, contact=contact, duration=duration)
+    # the terminal's per cent beside the fraction; the model and law in every row
+    out = table.assign(deviation_percent=100 * table["deviation"], model=model, contact=contact)
+    if csv_out:  # before anything is printed: a file of the user's of that name stays (feedmix's: its header)
+        from .pipeline.store import refuse_foreign_outputs
+
+        refuse_foreign_outputs(csv_out.parent, [csv_out.name], csv_header=",".join(out.columns), option="--csv")
     if not quiet:
         from .laws import PAPER_LAW
 
@@ -253,8 +262,6 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
     if csv_out:
         from .datasets import atomic_path
 
-        # the terminal's per cent beside the fraction; the model and law in every row
-        out = table.assign(deviation_percent=100 * table["deviation"], model=model, contact=contact)
         with atomic_path(csv_out) as tmp:
             out.to_csv(tmp, index=False)
 

@@ -375,13 +375,14 @@ def lock_if_run_folder(folder: str | Path):
     return RunLock(folder, claim=False) if is_run_folder(folder) else contextlib.nullcontext()
 
 
-def refuse_foreign_outputs(root: str | Path, names) -> None:
+def refuse_foreign_outputs(root: str | Path, names, csv_header: str | None = None, option: str = "--out") -> None:
     """Refuse, before anything is written, to replace a file that feedmix did not write.
 
     For the commands that write named files into a folder of the user's choosing
-    (``feedmix ingest``, ``feedmix fuse``): each of ``names`` (relative to ``root``)
-    may be replaced only when it is absent, listed in the run folder's manifest, or
-    one of feedmix's outputs by its content (:func:`written_by_feedmix`).  A link is
+    (``feedmix ingest``, ``feedmix fuse``, ``feedmix simulate --out``, ``feedmix paper --csv``):
+    each of ``names`` (relative to ``root``) may be replaced only when it is absent, listed in
+    the run folder's manifest, or one of feedmix's outputs by its content
+    (:func:`written_by_feedmix`; a CSV: its first line is ``csv_header``).  A link is
     never replaced.  Raises :class:`RunFolderError` naming the first such file.
     """
     root = Path(root)
@@ -391,17 +392,18 @@ def refuse_foreign_outputs(root: str | Path, names) -> None:
         st = _lstat(path)
         if st is None or Path(name).as_posix() in listed:
             continue
-        if stat.S_ISLNK(st.st_mode) or not stat.S_ISREG(st.st_mode) or not written_by_feedmix(path):
+        if stat.S_ISLNK(st.st_mode) or not stat.S_ISREG(st.st_mode) or not written_by_feedmix(path, csv_header):
             raise RunFolderError(f"{path}: exists and was not written by feedmix; feedmix does not replace "
-                                 "your files: move it away or give another --out")
+                                 f"your files: move it away or give another {option}")
 
 
-def written_by_feedmix(path: Path) -> bool:
+def written_by_feedmix(path: Path, csv_header: str | None = None) -> bool:
     """Whether ``path`` is one of feedmix's outputs by its content.
 
     A Parquet file with feedmix's schema key (:data:`feedmix.datasets.META_KEY`), a JSON object
-    with ``feedmix_version`` (fusion.json), or an ingestion report ``<stem>.ingest.json`` beside
-    its feedmix log ``<stem>.parquet``.
+    with ``feedmix_version`` (fusion.json), an ingestion report ``<stem>.ingest.json`` beside
+    its feedmix log ``<stem>.parquet``, or a CSV whose first line is ``csv_header`` (the
+    columns feedmix writes there).
     """
     path = Path(path)
     if path.name.endswith(".ingest.json"):
@@ -411,6 +413,9 @@ def written_by_feedmix(path: Path) -> bool:
             import pyarrow.parquet as pq
 
             return META_KEY in (pq.read_schema(path).metadata or {})
+        if path.suffix == ".csv" and csv_header is not None:
+            with open(path, "rb") as fh:
+                return fh.readline(len(csv_header) + 3).decode("utf-8", "replace").rstrip("\r\n") == csv_header
         if path.suffix == ".json":
             with open(path, "rb") as fh:
                 doc = json.loads(fh.read(1 << 24))
