@@ -136,9 +136,10 @@ def _fuzz_value(rng: random.Random, depth: int = 0):
 
 
 def _toml(v) -> str:
-    from feedmix.config import _toml_value
+    from feedmix.config import dump_toml
 
-    return _toml_value(v)
+    text = dump_toml({"v": [v] if isinstance(v, dict) else v}).strip()  # a table alone would be [v] ...
+    return text.split("=", 1)[1].strip()
 
 
 @pytest.mark.slow
