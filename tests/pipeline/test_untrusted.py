@@ -159,3 +159,21 @@ def test_feedmix_parquet_outside_the_manifest_is_replaced_by_content(tmp_path):
     (staged / "notes.parquet").write_bytes(b"feedmix's")
     with pytest.raises(store.RunFolderError, match="notes.parquet: is a file feedmix did not write"):
         store.commit(tmp_path / "stage", root, ["datasets/a"])
+
+
+@pytest.mark.slow  # the finished run they share takes about a minute
+def test_report_refuses_datasets_that_no_longer_match_their_records(case):
+    """One flipped bit in datasets/tyres: the report showed a tyre life no run computed next to the others."""
+    project, out, _ = case
+    part = out / "datasets" / "tyres" / "part-0.parquet"
+    blob = bytearray(part.read_bytes())
+    blob[len(blob) // 2] ^= 0x01
+    part.write_bytes(bytes(blob))
+    before = (out / "report.md").read_bytes()
+    code, lines = cli("report", "--out", out)
+    assert code == 2 and len(lines) == 1, lines
+    assert "datasets/tyres changed since stage wear wrote it" in lines[0], lines
+    assert (out / "report.md").read_bytes() == before
+    code, lines = cli(*pipeline_args(project, out))  # the promise: a run computes it again, and the report follows
+    assert code == 0, lines
+    assert cli("report", "--out", out)[0] == 0

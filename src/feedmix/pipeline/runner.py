@@ -293,11 +293,30 @@ def definition_conflicts(stages: dict) -> list[str]:
     return out
 
 
+def changed_outputs(root: Path, stages: dict) -> list[str]:
+    """The recorded outputs (but the report's) whose content no longer matches the lock file, one line each.
+
+    What ``feedmix pipeline status`` reports as ``output changed since the run``: a flipped bit in
+    a dataset would otherwise be rendered next to the unchanged numbers of the other stages.
+    """
+    out = []
+    for name in STAGE_NAMES:
+        rec = stages.get(name)
+        if not rec or name == "report":
+            continue
+        for rel, h in sorted((rec.get("outputs") or {}).items()):
+            if h is not None and store.hash_path(Path(root) / rel) != h:
+                out.append(f"{rel} changed since stage {name} wrote it (its content no longer matches "
+                           f"{store.LOCK_NAME})")
+    return out
+
+
 def rebuild_report(root, progress=None) -> list[Path]:
     """``feedmix report --out DIR``: the report of a finished run folder, written as the report stage would.
 
     Under the run lock; refused (:class:`feedmix.report.ReportInputError`) when the folder's
-    stages come from different definitions (:func:`definition_conflicts`); committed through
+    stages come from different definitions (:func:`definition_conflicts`) or an output changed
+    since its stage wrote it (:func:`changed_outputs`); committed through
     the store, so only feedmix's own figures are replaced or removed.  The report's record
     in the lock file, when there is one, is brought up to date.
     """
@@ -315,6 +334,11 @@ def rebuild_report(root, progress=None) -> list[Path]:
             more = f" (and {len(conflicts) - 1} more)" if len(conflicts) > 1 else ""
             raise ReportInputError(f"{root}: its outputs come from different definitions: {conflicts[0]}{more}; "
                                    f"run `feedmix pipeline run --out {root}` to bring them in line")
+        changed = changed_outputs(root, lock.stages)
+        if changed:
+            more = f" (and {len(changed) - 1} more)" if len(changed) > 1 else ""
+            raise ReportInputError(f"{root}: {changed[0]}{more}; the report would show numbers no run computed: run "
+                                   f"`feedmix pipeline run --out {root}` to compute them again")
         outputs = outputs_of("report")
         tmp = store.staging_dir(root, "report")
         try:
