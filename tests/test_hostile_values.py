@@ -138,8 +138,10 @@ def _fuzz_value(rng: random.Random, depth: int = 0):
 def _toml(v) -> str:
     from feedmix.config import dump_toml
 
-    text = dump_toml({"v": [v] if isinstance(v, dict) else v}).strip()  # a table alone would be [v] ...
-    return text.split("=", 1)[1].strip()
+    text = dump_toml({"v": v}).strip()
+    if not text.startswith("v = ") or "\n" in text:  # a table or an array of tables: not one -S value
+        raise ValueError(text)
+    return text[4:]
 
 
 @pytest.mark.slow
