@@ -27,8 +27,8 @@ def cli(*args):
 
 @pytest.mark.parametrize("args, message", [
     (["simulate", "--rate", "1e-300"], "is fewer than 2 samples"),
-    (["simulate", "--duration", "nan"], "'nan' must be a finite number > 0"),
-    (["simulate", "--rate", "inf"], "'inf' must be a finite number > 0 and <= 1e+06 [Hz]"),
+    (["simulate", "--duration", "nan"], "'nan' must be a finite number <= 1e+09 [s]"),
+    (["simulate", "--rate", "inf"], "'inf' must be a finite number <= 1e+06 [Hz]"),
     (["paper", "--duration", "1e308"], "'1e308' must be a finite number > 0 and <= 604800 [s]"),
     (["ingest", "x.csv", "--max-size", "nan"], "'nan' must be a finite number > 0"),
     (["ingest", "x.csv", "--max-size", "1e308"], "must be a finite number > 0 and <= 1.04858e+06 [MiB]"),

@@ -114,7 +114,8 @@ class Quantity(click.ParamType):
     """A number a user types on the command line: finite, in ``[lo, hi]`` (``lo`` open), in the unit it names.
 
     The one check of every float option, before anything runs: ``nan``, ``inf`` and ``1e308`` are
-    usage errors (one line, exit code 2), not a traceback in the middle of a run.
+    usage errors (one line, exit code 2), not a traceback in the middle of a run.  ``lo = None``:
+    the option's own check states the lower bound (its message is published).
     """
 
     name = "number"
@@ -130,10 +131,10 @@ class Quantity(click.ParamType):
                 x = float(value)
             except (TypeError, ValueError):
                 self.fail(f"{value!r} is not a number", param, ctx)
-        low_ok = x > self.lo if self.lo_open else x >= self.lo
+        low_ok = self.lo is None or (x > self.lo if self.lo_open else x >= self.lo)
         if not (math.isfinite(x) and low_ok and x <= self.hi):
-            self.fail(f"{value!r} must be a finite number {'>' if self.lo_open else '>='} {self.lo:g} and "
-                      f"<= {self.hi:g} [{self.unit}]", param, ctx)
+            low = "" if self.lo is None else f" {'>' if self.lo_open else '>='} {self.lo:g} and"
+            self.fail(f"{value!r} must be a finite number{low} <= {self.hi:g} [{self.unit}]", param, ctx)
         return x
 
 
@@ -180,8 +181,8 @@ _CONTACT_CHOICES = ["sine", "rolling", "coulomb", "tyre"]
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
               help="Tyre contact law [default: the definition's study.contact, the tyre law: lateral stiffness "
                    "and damping in series with a brush patch (docs/contact.md); sine: the paper's eq. (5)].")
-@click.option("--duration", type=Quantity(0.0, 1e9, "s"), default=20.0, show_default=True, help="Simulated time [s].")
-@click.option("--rate", type=Quantity(0.0, 1e6, "Hz"), default=100.0, show_default=True,
+@click.option("--duration", type=Quantity(None, 1e9, "s"), default=20.0, show_default=True, help="Simulated time [s].")
+@click.option("--rate", type=Quantity(None, 1e6, "Hz"), default=100.0, show_default=True,
               help="Output sample rate [Hz].")
 @click.option("--method", type=click.Choice(["auto", "transient"]), default="auto", show_default=True,
               help="auto uses the periodic steady state once reached; transient integrates every step.")
@@ -278,7 +279,7 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
               help="TOML column mapping for any other CSV (see docs/ingest.md).")
 @click.option("--axis", "axes", multiple=True, metavar="ROLE=[-]AXIS",
               help="Sensor axis of a vehicle axis, e.g. lateral=-y or lateral=y,vertical=z (repeatable).")
-@click.option("--rate", type=Quantity(0.0, 1e6, "Hz"), default=None,
+@click.option("--rate", type=Quantity(None, 1e6, "Hz"), default=None,
               help="Output sample rate [Hz] (default: the median input rate); also the rate of logs without a clock.")
 @click.option("--max-size", type=Quantity(0.0, 2.0**20, "MiB"), default=1024.0, show_default=True,
               help="Refuse files larger than this [MiB].")
