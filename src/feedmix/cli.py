@@ -9,12 +9,18 @@ traceback and without a partial output file.  The exit codes
 1   done, but the answer needs a look: ``pipeline status`` found a stage out of
     date; ``simulate`` or ``fuse`` finished with warnings on its result
 2   bad input: an option, a file, a definition (nothing written)
-3   internal error: a bug in feedmix (the traceback is printed; please report it)
+3   internal error: a bug in feedmix (one line; FEEDMIX_TRACEBACK=1 prints the traceback)
 130 interrupted (Ctrl-C)
+
+A full disk, a file-size limit or a quota is one line too, exit code 2
+(:data:`_ENVIRONMENT`).
 """
 
 from __future__ import annotations
 
+import errno
+import math
+import os
 import sys
 from pathlib import Path
 
@@ -29,6 +35,13 @@ EXIT_CODES = {"ok": 0, "attention": 1, "bad_input": 2, "internal_error": 3, "int
 
 #: Commands whose finished stages survive an interruption (the next run resumes after them).
 _RESUMABLE = ("pipeline", "wear")
+
+#: Errors of the machine, not of feedmix or its input: a full disk, ``ulimit -f``, a quota, a read-only folder.
+_ENVIRONMENT = {errno.ENOSPC: "no space left on the device", errno.EFBIG: "file too large for the file-size limit",
+                errno.EDQUOT: "disk quota exceeded", errno.EROFS: "read-only file system",
+                errno.ENAMETOOLONG: "file name too long for the file system"}
+#: Exit code of an internal error (a bug): neither bad input (2) nor a result with warnings (1).
+INTERNAL_ERROR = EXIT_CODES["internal_error"]
 
 #: Click's "no arguments: here is the help" (click >= 8.2), shown as click shows it.
 _HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
@@ -72,17 +85,29 @@ class _Group(click.Group):
         except (click.exceptions.Exit, click.exceptions.Abort, SystemExit):
             raise
         except BrokenPipeError:  # the reader went away (`feedmix docs model | head`): not an error
-            import os
-
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
             ctx.exit(0)
-        except Exception:  # a bug, not the input: say so, distinctly from bad input (2)
-            import traceback
+        except OSError as exc:
+            if exc.errno not in _ENVIRONMENT:
+                _internal(ctx, exc)
+            where = exc.filename or "feedmix"
+            click.echo(f"feedmix: error: {where}: {_ENVIRONMENT[exc.errno]} ({exc.strerror}); nothing half-written "
+                       "is kept: free space or raise the limit and run again", err=True)
+            ctx.exit(2)
+        except Exception as exc:  # noqa: BLE001 - the last line of defence: a bug is said to be one
+            _internal(ctx, exc)
 
-            traceback.print_exc()
-            click.echo(f"feedmix: internal error (a bug in feedmix {__version__}, not in the input); "
-                       "please report it with the traceback above", err=True)
-            ctx.exit(EXIT_CODES["internal_error"])
+
+def _internal(ctx, exc: BaseException):
+    """A bug of feedmix: one line (the exception), the traceback on request, exit code :data:`INTERNAL_ERROR`."""
+    if os.environ.get("FEEDMIX_TRACEBACK"):
+        import traceback
+
+        traceback.print_exception(exc)
+    text = " ".join(str(exc).split())[:300]
+    click.echo(f"feedmix: internal error: {type(exc).__name__}: {text} (a bug in feedmix, not in your input; "
+               "FEEDMIX_TRACEBACK=1 shows where; please report it with the command line)", err=True)
+    ctx.exit(INTERNAL_ERROR)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -120,6 +145,33 @@ def _print_json(obj: dict) -> None:
     from .datasets import jsonable
 
     click.echo(json.dumps({"feedmix_version": __version__, **obj}, indent=2, default=jsonable, allow_nan=False))
+
+class Quantity(click.ParamType):
+    """A number a user types on the command line: finite, in ``[lo, hi]`` (``lo`` open), in the unit it names.
+
+    The one check of every float option, before anything runs: ``nan``, ``inf`` and ``1e308`` are
+    usage errors (one line, exit code 2), not a traceback in the middle of a run.  ``lo = None``:
+    the option's own check states the lower bound (its message is published).
+    """
+
+    name = "number"
+
+    def __init__(self, lo: float, hi: float, unit: str, lo_open: bool = True):
+        self.lo, self.hi, self.unit, self.lo_open = lo, hi, unit, lo_open
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            x = value
+        else:
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                self.fail(f"{value!r} is not a number", param, ctx)
+        low_ok = self.lo is None or (x > self.lo if self.lo_open else x >= self.lo)
+        if not (math.isfinite(x) and low_ok and x <= self.hi):
+            low = "" if self.lo is None else f" {'>' if self.lo_open else '>='} {self.lo:g} and"
+            self.fail(f"{value!r} must be a finite number{low} <= {self.hi:g} [{self.unit}]", param, ctx)
+        return x
 
 
 def _verbosity(command):
@@ -168,8 +220,9 @@ _CONTACT_CHOICES = ["sine", "rolling", "coulomb", "tyre"]
 @click.option("--contact", type=click.Choice(_CONTACT_CHOICES), default=None,
               help="Tyre contact law [default: the definition's study.contact, the tyre law: lateral stiffness "
                    "and damping in series with a brush patch (`feedmix docs contact`); sine: the paper's eq. (5)].")
-@click.option("--duration", type=float, default=20.0, show_default=True, help="Simulated time [s].")
-@click.option("--rate", type=float, default=100.0, show_default=True, help="Output sample rate [Hz].")
+@click.option("--duration", type=Quantity(None, 1e9, "s"), default=20.0, show_default=True, help="Simulated time [s].")
+@click.option("--rate", type=Quantity(None, 1e6, "Hz"), default=100.0, show_default=True,
+              help="Output sample rate [Hz].")
 @click.option("--method", type=click.Choice(["auto", "transient"]), default="auto", show_default=True,
               help="auto uses the periodic steady state once reached; transient integrates every step.")
 @_CONFIG_OPT
@@ -195,6 +248,9 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
     des = get_design(design, cfg.designs)
     # the study's law unless told otherwise (``physical``: its law at the mixer's own forward speed)
     contact = contact or get_law(cfg.study.contact).at(standing=params.V <= 0)
+    from .pipeline.store import refuse_foreign_outputs
+
+    refuse_foreign_outputs(out.parent, [out.name])  # before simulating: a user's file of that name stays
     res = run(params, des, model=model, contact=contact, duration=duration, rate=rate, method=method)
     write_simulation(res, out)
     e1, e3 = res.slip_energy
@@ -212,7 +268,7 @@ def simulate(design, model, contact, duration, rate, method, config, sets, out, 
 
 
 @main.command(short_help="Print the paper reproduction table.")
-@click.option("--duration", type=float, default=20.0, show_default=True,
+@click.option("--duration", type=Quantity(0.0, 7 * 86400.0, "s"), default=20.0, show_default=True,
               help="Window from rest over which peak values are taken [s].")
 @click.option("--model", type=click.Choice(_MODEL_CHOICES), default="paper", show_default=True,
               help="Model variant (`feedmix docs model`).")
@@ -230,6 +286,12 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
 
     params = _definition(config, sets, require_cycle=False).params
     table = reproduction_table(params, model=model, contact=contact, duration=duration)
+    # the terminal's per cent beside the fraction; the model and law in every row
+    out = table.assign(deviation_percent=100 * table["deviation"], model=model, contact=contact)
+    if csv_out:  # before anything is printed: a file of the user's of that name stays (feedmix's: its header)
+        from .pipeline.store import refuse_foreign_outputs
+
+        refuse_foreign_outputs(csv_out.parent, [csv_out.name], csv_header=",".join(out.columns), option="--csv")
     if not quiet:
         from .laws import PAPER_LAW
 
@@ -240,8 +302,6 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
     if csv_out:
         from .datasets import atomic_path
 
-        # the terminal's per cent beside the fraction; the model and law in every row
-        out = table.assign(deviation_percent=100 * table["deviation"], model=model, contact=contact)
         with atomic_path(csv_out) as tmp:
             out.to_csv(tmp, index=False)
 
@@ -258,9 +318,9 @@ def paper(duration, model, contact, config, sets, csv_out, quiet, verbose):
               help="TOML column mapping for any other CSV (`feedmix docs ingest`).")
 @click.option("--axis", "axes", multiple=True, metavar="ROLE=[-]AXIS",
               help="Sensor axis of a vehicle axis, e.g. lateral=-y or lateral=y,vertical=z (repeatable).")
-@click.option("--rate", type=float, default=None,
+@click.option("--rate", type=Quantity(None, 1e6, "Hz"), default=None,
               help="Output sample rate [Hz] (default: the median input rate); also the rate of logs without a clock.")
-@click.option("--max-size", type=float, default=1024.0, show_default=True,
+@click.option("--max-size", type=Quantity(0.0, 2.0**20, "MiB"), default=1024.0, show_default=True,
               help="Refuse files larger than this [MiB].")
 @click.option("--platform", type=click.Choice(["ios", "android"]), default=None,
               help="The phone's platform, when the app's axes depend on it (Sensor Logger) and no Metadata.csv "
@@ -491,7 +551,7 @@ def _toml_str(value) -> str:
 @main.command(short_help="Kalman fusion of a log with the model.")
 @click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--design", required=True, help="Auger design: baseline, two-way, or one defined in --config.")
-@click.option("--sensor-height", type=float, default=None,
+@click.option("--sensor-height", type=Quantity(-10.0, 10.0, "m", lo_open=False), default=None,
               help="Height of the hopper accelerometer above the mixer's centre of mass [m]; required "
                    "(or fusion.sensor_height in --config/--set): it cannot be estimated from the log.")
 @_SET_OPT
