@@ -77,7 +77,7 @@ def port_that(request):
 def test_a_scheduler_that_does_not_answer_fails_within_the_timeout(port_that):
     pytest.importorskip("distributed")
     t0 = time.monotonic()
-    with pytest.raises(ExecutorError, match=r"the Dask scheduler 'tcp://127\.0\.0\.1:\d+' did not answer"):
+    with pytest.raises(ExecutorError, match=r"cannot reach the Dask scheduler 'tcp://127\.0\.0\.1:\d+': it did not answer"):
         with make_executor("dask", None, port_that) as pool:
             list(pool.map(_square, [1, 2]))
     # connect and the wait for workers, each NETWORK_TIMEOUT, plus 5 s of slack for a loaded machine

@@ -490,7 +490,7 @@ PHASE = 'name="a", omega=3.14, mass_start=4000, V=0, f=0.5, source="test"'
                                                         "day (duration x repeats); a day has 86400 s"),
     (f"duty_cycle.phases=[{{{PHASE}, duration=1, repeats=1000000000}}]",
      "repeats = 1000000000 must be a whole number >= 1 and <= 1000"),
-    ("mixer.m=1e308", "mixer.m = 1e+308 kg of mixture does not fit the hopper mass mixer.m2 = 7500 kg"),
+    ("mixer.m=1e308", "parameter 'm': value 1e+308 is out of range; expected a number in kg, >= 0 and <= 4.4e+09"),
 ])
 def test_sizes_and_values_are_refused_before_anything_is_written(project, override, message):
     """Each of these ended in a memory traceback, an endless run or an error mid-run after writing config.toml."""

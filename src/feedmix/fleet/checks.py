@@ -25,7 +25,7 @@ import math
 import numpy as np
 from scipy import stats as sps
 
-from .wearfit import Exposures, _demean
+from .wearfit import Exposures, demean
 
 #: Warning kinds of the checks (fleet_summary.json ``warning_kinds``).
 BACKGROUND_MODE = "background_mode"
@@ -52,8 +52,8 @@ MAX_NAMED = 8
 
 def _within(exp: Exposures, variant: str):
     n = len(exp.tyre_keys)
-    return (_demean(exp.depth, exp.tyre, n), _demean(exp.slip[variant], exp.tyre, n),
-            _demean(exp.background, exp.tyre, n))
+    return (demean(exp.depth, exp.tyre, n), demean(exp.slip[variant], exp.tyre, n),
+            demean(exp.background, exp.tyre, n))
 
 
 def _lstsq_rss(columns, y) -> tuple[float, np.ndarray, int]:

@@ -126,7 +126,8 @@ def exposures(readings: pd.DataFrame, slip: dict, auger_share: dict, km_per_hour
     return Exposures(tyre, readings["depth_mm"].to_numpy(float) * 1e-3, x, y, keys)
 
 
-def _demean(v: np.ndarray, tyre: np.ndarray, n: int) -> np.ndarray:
+def demean(v: np.ndarray, tyre: np.ndarray, n: int) -> np.ndarray:
+    """``v`` less its mean over each tyre's readings (the per-tyre intercepts profiled out) [v's unit]."""
     mean = np.bincount(tyre, v, n) / np.bincount(tyre, minlength=n)
     return v - mean[tyre]
 
@@ -167,12 +168,12 @@ def fit_wear_law(exp: Exposures, area: float, usable: float, k_band: tuple, l_ba
         cs, logpc = np.exp(sig * z), -0.5 * z**2
     else:
         cs, logpc = np.ones(1), np.zeros(1)
-    yt = _demean(exp.depth, exp.tyre, n_tyres)
-    Yt = _demean(exp.background, exp.tyre, n_tyres)
+    yt = demean(exp.depth, exp.tyre, n_tyres)
+    Yt = demean(exp.background, exp.tyre, n_tyres)
     # the sufficient statistics per tyre (the within-tyre sums of products), so a resample of the tyres is a sum
     per_tyre = {}
     for v, x in exp.slip.items():
-        Xt = _demean(x, exp.tyre, n_tyres)
+        Xt = demean(x, exp.tyre, n_tyres)
         per_tyre[v] = np.stack([np.bincount(exp.tyre, a * b, n_tyres)
                                 for a, b in ((Xt, Xt), (Yt, Yt), (Xt, Yt), (yt, Xt), (yt, Yt), (yt, yt))], axis=1)
     stats = {v: tuple(t.sum(axis=0)) for v, t in per_tyre.items()}

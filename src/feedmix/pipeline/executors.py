@@ -245,7 +245,8 @@ class DaskExecutor:
             what = ("has no workers" if "workers" in str(exc).lower() else
                     "did not answer" if isinstance(exc, (TimeoutError, OSError)) else "did not answer as a Dask "
                     "scheduler")
-            raise ExecutorError(f"the Dask scheduler {self.scheduler!r} {what} within {time.monotonic() - t0:.0f} s "
+            raise ExecutorError(f"cannot reach the Dask scheduler {self.scheduler!r}: it {what} within "
+                                f"{time.monotonic() - t0:.0f} s "
                                 f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})"
                                 + ("; start workers with `dask worker ADDRESS`" if what == "has no workers" else "")
                                 ) from None

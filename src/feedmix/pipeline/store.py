@@ -216,9 +216,10 @@ class LockFile:
 # ------------------------------------------------------------------------------------- the folder
 
 def _lstat(path: Path):
+    """``os.lstat`` of ``path``, None where nothing is (also below a file: no folder, so nothing in it)."""
     try:
         return os.lstat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         return None
 
 
