@@ -203,13 +203,11 @@ def regime_row(verdict: dict, regimes: dict, roles) -> tuple[str, str, str]:
         r = regimes.get(key) or {}
         return (f"{pct(r['median'])} ({pct(r['p05'])} to {pct(r['p95'])}, n = {r['n']})" if r.get("n")
                 else "no samples")
-    p = regimes.get("p_slide") or {}
-    slide_p = ", ".join(f"{role} {pct(p[key], False, 0)}" for role, key in zip(roles, ("baseline", "improved"))
-                        if p.get(key) is not None)
+    p = (regimes.get("p_slide") or {}).get("improved")
+    other = f"; the {roles[1]}'s slide in {pct(p, False, 0)} of the samples" if p is not None else ""
     return ("Friction regime of the standing tyres", REGIME_WORDS.get(verdict.get("supported"), "unknown"),
             f"from {verdict.get('basis')}; G where the {roles[0]}'s standing tyres stick {within('stick')}, where "
-            f"they slide {within('slide')}" + (f"; share of samples sliding: {slide_p}" if slide_p else "")
-            + f". {verdict.get('decides', '').capitalize()}.")
+            f"they slide {within('slide')}{other}. {verdict.get('decides', '').capitalize()}.")
 
 
 def param_words(key: str) -> str:
