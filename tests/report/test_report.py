@@ -232,3 +232,16 @@ def test_the_regime_verdict_is_said_in_the_answer():
     text = regime_text(verdict)
     assert text.startswith("friction regime: undecided: depends on the yard (the friction band: the baseline's "
                            "standing tyres slide in 38 % of the samples; a standstill log of the baseline")
+
+
+def test_the_headline_regime_row_gives_g_in_each_regime():
+    from feedmix.report.build import regime_row
+    from feedmix.study import regime_verdict
+
+    reg = {"p_slide": {"baseline": 0.38, "improved": 0.01}, "supported": "undecided",
+           "stick": {"n": 620, "median": 0.018, "p05": 0.001, "p95": 0.2},
+           "slide": {"n": 380, "median": 0.16, "p05": 0.03, "p95": 1.1}}
+    label, word, text = regime_row(regime_verdict(reg, [], "baseline"), reg, ["baseline", "two-way"])
+    assert word == "undecided: depends on the yard"
+    assert "stick +1.8 % (+0.1 % to +20.0 %, n = 620)" in text and "slide +16.0 % (+3.0 % to +110.0 %, n = 380)" in text
+    assert "the two-way's slide in 1 % of the samples" in text and text.endswith("stick or slide.")
