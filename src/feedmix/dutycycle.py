@@ -24,8 +24,9 @@ Two ways to get a day's slip energy (:func:`day_slip_energy`):
     states at Gauss-Legendre nodes of the mass, averaged with their
     weights.  A law with a friction limit (the ``tyre`` law) changes regime
     within a ramp where the tyres break loose (:mod:`feedmix.demand`): the
-    ramp is split there, and the pieces next to a change are bisected until
-    their mean agrees with its halves' (:data:`RAMP_TOL`).  Transients at
+    ramp is split there, and the pieces where the tyres slide are taken with
+    a Gauss-Kronrod rule and bisected until it agrees with the Gauss rule
+    (:data:`RAMP_TOL`).  Transients at
     phase changes are neglected; a test checks the day against ``transient``
     to 0.5 %, and G across the friction and auger-speed bands to 1 %.
 ``transient``
@@ -185,13 +186,14 @@ def phase_contact(contact: str, phase: Phase) -> str:
 
 #: Gauss-Legendre nodes per piece of a mass ramp (exact for a power polynomial of degree 5 in the mass).
 RAMP_NODES = 3
-#: Where the tyres slide on a ramp, a piece is bisected until the mean power of its halves agrees with its
-#: own to this tolerance, relative to the ramp's mean and weighted by the piece's share of the ramp [-]
-#: (per wheel; with :data:`RAMP_DEPTH` it keeps G within 1 % of the transient day across the friction and
-#: auger-speed bands, tests/test_dutycycle.py and tests/benchmarks/bench_tyre.py).
-RAMP_TOL = 3e-3
-#: Deepest bisection of a piece (1/32 of the piece and less).
-RAMP_DEPTH = 5
+#: Where the tyres slide on a ramp, a piece is bisected until its Gauss-Kronrod and Gauss estimates agree to
+#: this tolerance, relative to the ramp's mean and weighted by the piece's share of the ramp [-] (per wheel).
+#: With :data:`RAMP_DEPTH` = 4 it keeps G within 0.44 % of the transient day over f 0.15-0.8 x omega 2.5,
+#: 3.14, 4.0 rad/s at 38 orbits per day pair on average (tests/benchmarks/bench_ramps.py; at 0.3 % and depth 5:
+#: 0.35 % and 58 orbits).
+RAMP_TOL = 1e-2
+#: Deepest bisection of a sliding piece (1/16 of the piece and less).
+RAMP_DEPTH = 4
 #: Points of the scan for regime changes along a ramp (then Brent's method on each sign change).
 RAMP_SCAN = 8
 
@@ -232,6 +234,15 @@ def regime_changes(params: MixerParams, phase: Phase, cycle: DutyCycle, design: 
     return out, bool(max(vals) >= 0)
 
 
+def _slides_at(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str, m: float) -> bool:
+    """The tyres slide at mixture mass ``m`` [kg] (demand at or above the limit; True where it cannot be told)."""
+    try:
+        r = demand_ratio(phase_params(params, phase, float(m), cycle), design, model)
+    except (ParameterError, ValueError, KeyError, np.linalg.LinAlgError):
+        return True
+    return not (r < 1.0)
+
+
 def standing_demand_ratio(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper") -> float:
     """The largest demand over friction limit, D / (mu N) [-], of the standing tyres over the day.
 
@@ -254,33 +265,51 @@ def standing_demand_ratio(params: MixerParams, design: Design, cycle: DutyCycle,
     return worst
 
 
-def _ramp_mean(node, lo: float, hi: float, breaks, x, w, refine: bool) -> np.ndarray:
+#: The 7-point Gauss-Kronrod rule on [-1, 1] that extends the 3-point Gauss rule (nodes, weights; Kronrod 1965,
+#: the values of QUADPACK's qk15 family, Piessens et al. 1983): the difference of the two estimates a piece's error.
+_KRONROD_X = np.array([-0.9604912687080202834235071, -0.7745966692414833770358531, -0.4342437493468025580020715, 0.0,
+                       0.4342437493468025580020715, 0.7745966692414833770358531, 0.9604912687080202834235071])
+_KRONROD_W = np.array([0.1046562260264672651938239, 0.2684880898683334407285693, 0.4013974147759622229050518,
+                       0.4509165386584741423451092, 0.4013974147759622229050518, 0.2684880898683334407285693,
+                       0.1046562260264672651938239])
+#: The 3-point Gauss weights at the Kronrod nodes (zero at the four Kronrod-only nodes).
+_GAUSS3_AT_KRONROD = np.array([0.0, 5.0 / 9.0, 0.0, 8.0 / 9.0, 0.0, 5.0 / 9.0, 0.0])
+
+
+def _ramp_mean(node, lo: float, hi: float, breaks, x, w, sliding) -> np.ndarray:
     """Mean of ``node(m)`` over the mass ramp [lo, hi].
 
-    Gauss-Legendre on the pieces between regime changes; with ``refine``, a piece is bisected while
-    its halves' mean leaves its own by more than :data:`RAMP_TOL` of the ramp's mean, weighted by the
-    piece's share of the ramp (at most :data:`RAMP_DEPTH` times), so the effort goes where the power
-    changes fast and matters (a steep rise to gross sliding), not to the stuck part of the ramp.
+    Gauss-Legendre on the pieces between regime changes; a piece where the tyres slide (``sliding``, one flag
+    per piece) is taken with the 7-point Gauss-Kronrod rule and bisected while the Kronrod and Gauss estimates
+    differ by more than :data:`RAMP_TOL` of the ramp's mean, weighted by the piece's share of the ramp (at most
+    :data:`RAMP_DEPTH` times): the effort goes where the power changes fast (the steep rise to gross sliding),
+    not to the stuck part of the ramp, whose power is smooth.
     """
     def gauss(a, b):
         return sum(wt / 2 * node(a + (b - a) * (xi + 1) / 2) for xi, wt in zip(x, w))
 
+    def kronrod(a, b):
+        vals = [node(a + (b - a) * (xi + 1) / 2) for xi in _KRONROD_X]
+        return (sum(wk / 2 * v for wk, v in zip(_KRONROD_W, vals)),
+                sum(wg / 2 * v for wg, v in zip(_GAUSS3_AT_KRONROD, vals) if wg))
+
     edges = [lo, *breaks, hi]
-    pieces = [(a, b, gauss(a, b)) for a, b in zip(edges[:-1], edges[1:])]
-    total = sum((b - a) / (hi - lo) * v for a, b, v in pieces)
-    if not refine:
-        return total
+    pieces = list(zip(edges[:-1], edges[1:], sliding))
+    first = {}
+    for a, b, slides in pieces:
+        first[a] = kronrod(a, b) if slides else (gauss(a, b), None)
+    total = sum((b - a) / (hi - lo) * first[a][0] for a, b, _ in pieces)
     floor = RAMP_TOL * np.maximum(np.abs(total), 1e-300)
 
-    def refined(a, b, whole, depth):
+    def refined(a, b, est, depth):
+        k, g = est
+        if depth == 0 or np.all((b - a) / (hi - lo) * np.abs(k - g) <= floor):
+            return k
         mid = (a + b) / 2
-        left, right = gauss(a, mid), gauss(mid, b)
-        halves = (left + right) / 2
-        if depth <= 1 or np.all((b - a) / (hi - lo) * np.abs(halves - whole) <= floor):
-            return halves
-        return (refined(a, mid, left, depth - 1) + refined(mid, b, right, depth - 1)) / 2
+        return (refined(a, mid, kronrod(a, mid), depth - 1) + refined(mid, b, kronrod(mid, b), depth - 1)) / 2
 
-    return sum((b - a) / (hi - lo) * refined(a, b, v, RAMP_DEPTH) for a, b, v in pieces)
+    return sum((b - a) / (hi - lo) * (refined(a, b, first[a], RAMP_DEPTH) if slides else first[a][0])
+               for a, b, slides in pieces)
 
 
 def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper",
@@ -291,8 +320,9 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
 
     A ramped phase averages the steady states over its mass ramp, quasi-statically:
     ``nodes`` Gauss-Legendre nodes on each piece between the masses where the tyres break
-    loose (:func:`regime_changes`, for a law with a friction limit), the pieces next to such
-    a change bisected until they agree with their halves (:data:`RAMP_TOL`).  Where nothing
+    loose (:func:`regime_changes`, for a law with a friction limit), the pieces where they
+    slide taken with the 7-point Gauss-Kronrod rule and bisected until it agrees with the
+    3-point Gauss rule (:data:`RAMP_TOL`).  Where nothing
     changes regime this is the plain Gauss-Legendre mean (the sine-law power is close to m^2).
 
     Parameters
@@ -342,7 +372,10 @@ def phase_mean_power(params: MixerParams, design: Design, cycle: DutyCycle, mode
             continue
         breaks, slides = regime_changes(params, ph, cycle, design, model, lo, hi) if get_law(law).breakaway \
             else ([], False)
-        out[i] = _ramp_mean(node, lo, hi, breaks, x, w, refine=slides)
+        edges = [lo, *breaks, hi]
+        sliding = [slides and _slides_at(params, ph, cycle, design, model, (a + b) / 2)
+                   for a, b in zip(edges[:-1], edges[1:])]
+        out[i] = _ramp_mean(node, lo, hi, breaks, x, w, sliding)
     return out
 
 
