@@ -1152,8 +1152,12 @@ def regime_verdict(regime: Mapping, fusions, baseline: str) -> dict:
     if logs:
         slid = [x for x in logs if (x["sliding_fraction"] or 0.0) > LOG_SLIDES]
         out["supported"] = "slide" if slid else "stick"
-        out["basis"] = (f"{len(slid)} of {len(logs)} standstill log(s) of the {baseline} show its tyres sliding"
-                        if slid else f"{len(logs)} standstill log(s) of the {baseline}: its tyres stick")
+        names = ", ".join(str(x["log"]) for x in (slid or logs)[:3]) + (", ..." if len(slid or logs) > 3 else "")
+        peak = max((x["peak_demand_ratio"] for x in logs if x["peak_demand_ratio"] is not None), default=None)
+        out["basis"] = (f"{len(slid)} of {len(logs)} standstill log(s) of the {baseline} show its tyres sliding "
+                        f"({names})" if slid else
+                        f"{len(logs)} standstill log(s) of the {baseline} ({names}): its tyres stick"
+                        + (f", peak demand {peak:.2f} of µN" if peak is not None else ""))
         out["decides"] = "the standstill logs decided it (on the yards they were taken on)"
         return out
     out["supported"] = regime.get("supported", "unknown")
