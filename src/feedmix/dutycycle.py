@@ -198,16 +198,23 @@ RAMP_DEPTH = 4
 RAMP_SCAN = 8
 
 
+#: What the linear demand raises for parameters it cannot judge (a hopper emptied below zero, a model it
+#: does not cover, a singular linearisation).
+_DEMAND_ERRORS = (ParameterError, ValueError, KeyError, np.linalg.LinAlgError)
+
+
+def _excess(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str, m: float) -> float:
+    """Excess demand D / (mu N) - 1 [-] of the phase's tyres at mixture mass ``m`` [kg]; +inf at an undamped
+    resonance."""
+    r = demand_ratio(phase_params(params, phase, float(m), cycle), design, model)
+    return r - 1.0 if math.isfinite(r) else math.inf
+
+
 def _demand_scan(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str,
                  lo: float, hi: float):
-    """The excess demand D / (mu N) - 1 at :data:`RAMP_SCAN` + 1 masses of [lo, hi] (one mass when equal),
-    +inf at an undamped resonance, and the function itself."""
-    def excess(m):
-        r = demand_ratio(phase_params(params, phase, float(m), cycle), design, model)
-        return r - 1.0 if math.isfinite(r) else math.inf
-
+    """:func:`_excess` at :data:`RAMP_SCAN` + 1 masses of [lo, hi] (one mass when equal): masses, values."""
     xs = np.linspace(lo, hi, RAMP_SCAN + 1) if hi > lo else np.array([lo])
-    return xs, [excess(m) for m in xs], excess
+    return xs, [_excess(params, phase, cycle, design, model, m) for m in xs]
 
 
 def regime_changes(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str,
@@ -221,8 +228,8 @@ def regime_changes(params: MixerParams, phase: Phase, cycle: DutyCycle, design: 
     (and sliding, so the ramp is refined) for a model the linear demand does not cover.
     """
     try:
-        xs, vals, excess = _demand_scan(params, phase, cycle, design, model, lo, hi)
-    except (ParameterError, ValueError, KeyError, np.linalg.LinAlgError):
+        xs, vals = _demand_scan(params, phase, cycle, design, model, lo, hi)
+    except _DEMAND_ERRORS:
         return [], True
     out = []
     for a, b, fa, fb in zip(xs[:-1], xs[1:], vals[:-1], vals[1:]):
@@ -230,17 +237,17 @@ def regime_changes(params: MixerParams, phase: Phase, cycle: DutyCycle, design: 
             if math.isinf(fa) or math.isinf(fb):  # an undamped resonance: change at the scan point
                 out.append(float(a if math.isinf(fa) else b))
             else:
-                out.append(float(brentq(excess, a, b, xtol=1e-9 * max(hi - lo, 1.0))))
+                out.append(float(brentq(lambda m: _excess(params, phase, cycle, design, model, m), a, b,
+                                        xtol=1e-9 * max(hi - lo, 1.0))))
     return out, bool(max(vals) >= 0)
 
 
 def _slides_at(params: MixerParams, phase: Phase, cycle: DutyCycle, design: Design, model: str, m: float) -> bool:
     """The tyres slide at mixture mass ``m`` [kg] (demand at or above the limit; True where it cannot be told)."""
     try:
-        r = demand_ratio(phase_params(params, phase, float(m), cycle), design, model)
-    except (ParameterError, ValueError, KeyError, np.linalg.LinAlgError):
+        return not (_excess(params, phase, cycle, design, model, m) < 0.0)
+    except _DEMAND_ERRORS:
         return True
-    return not (r < 1.0)
 
 
 def standing_demand_ratio(params: MixerParams, design: Design, cycle: DutyCycle, model: str = "paper") -> float:
@@ -258,8 +265,8 @@ def standing_demand_ratio(params: MixerParams, design: Design, cycle: DutyCycle,
             continue
         lo, hi = sorted((ph.mass_start, ph.mass_end))
         try:
-            _, vals, _ = _demand_scan(params, ph, cycle, design, model, lo, hi)
-        except (ParameterError, ValueError, KeyError, np.linalg.LinAlgError):
+            _, vals = _demand_scan(params, ph, cycle, design, model, lo, hi)
+        except _DEMAND_ERRORS:
             return math.nan
         worst = max(worst, 1.0 + max(vals))
     return worst
